@@ -40,6 +40,10 @@ from numba.extending import intrinsic
 
 from hsstm_mj.tire.ground_shapes import empty_terrain_arrays, ground_query_points
 
+#: LLVM fast-math flags of the structure kernels: reassociation, contraction (FMA), reciprocals
+#: and approximate functions, but not 'nnan' / 'ninf', so the blow-up checks keep seeing NaN / inf
+FASTMATH = {"reassoc", "contract", "arcp", "nsz", "afn"}
+
 # ---------------------------------------------------------------------------------------------
 # packed layout vectors
 I_NS, I_NE, I_NTIP, I_NTAB, I_EXPLICIT, I_LATBEND = range(6)
@@ -101,18 +105,18 @@ def _law_from_address(typingctx, addr):
 
 # ---------------------------------------------------------------------------------------------
 # small helpers
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def _cross(ax, ay, az, bx, by, bz):
     return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def _diff(x, a, b):
     """``x[b] - x[a]`` of an ``(N, 3)`` array, as three scalars."""
     return x[b, 0] - x[a, 0], x[b, 1] - x[a, 1], x[b, 2] - x[a, 2]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def rotate_rim(R, w, t, out):
     """``out = exp([w]x t) R`` (Rodrigues): the rim rotation after ``t`` at constant spin ``w``."""
     wx = w[0] * t
@@ -147,7 +151,7 @@ def rotate_rim(R, w, t, out):
         out[2, b] = e20 * r0 + e21 * r1 + e22 * r2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def segment_frames(R, cth, sth, et, er):
     """World ``e_t`` and ``e_r`` of every segment (rows), SPEC (65)-(67)/(77)."""
     for i in range(cth.shape[0]):
@@ -158,7 +162,7 @@ def segment_frames(R, cth, sth, et, er):
             er[i, a] = s * R[a, 0] + c * R[a, 2]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def radial_table_force(tab, ntab, delta, rate, vblend):
     """Sidewall radial force per unit length from the tables (SPEC 3.4), blended by the rate.
 
@@ -192,7 +196,7 @@ def radial_table_force(tab, ntab, delta, rate, vblend):
     return w * fl + (1.0 - w) * fu, w * kl + (1.0 - w) * ku
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def _bend_gradient(dx, dy, dz, ux, uy, uz):
     """Chord ``d`` projected on the plane normal to the axis ``u`` (``p``), and the gradient of
     its direction angle about ``u``, ``(u x p) / |p|^2`` (see :func:`_bend`)."""
@@ -212,7 +216,7 @@ _AT_Q = (2.485846490142306297962e1, 1.650270098316988542046e2, 4.328810604912902
          4.853903996359136964868e2, 1.945506571482613964425e2)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def _turning_angle(sn, cs, cos0, sin0):
     """``atan2(sn, cs) - phi0`` with ``(cos0, sin0) = (cos phi0, sin phi0)``: the angle of the pair
     rotated back by ``phi0``: the rational ``atan`` of ``y / x`` while ``|y| <= 0.66 x`` (deviations
@@ -230,7 +234,7 @@ def _turning_angle(sn, cs, cos0, sin0):
     return math.atan2(y, x)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def _bend(v, f, ia, ib, ic, ax, ay, az, bx, by, bz, ux, uy, uz, k, c, cos0, sin0):
     """Signed turning angle of the chords ``a = x_b - x_a``, ``b = x_c - x_b`` about axis ``u``.
 
@@ -259,7 +263,7 @@ def _bend(v, f, ia, ib, ic, ax, ay, az, bx, by, bz, ux, uy, uz, k, c, cos0, sin0
     return 0.5 * k * dphi * dphi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def explicit_forces(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et, er,
                     include_axial, wrench):
     """Structural forces on every mass; the stiff circumferential part only with ``include_axial``.
@@ -480,7 +484,7 @@ def explicit_forces(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, 
     return energy
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def lateral_bending_forces(x, v, f, LI, LF, ylat, c, R, vc, w):
     """Lateral bending of every strip, explicit form (used with ``include_axial``).
 
@@ -535,7 +539,7 @@ def lateral_bending_forces(x, v, f, LI, LF, ylat, c, R, vc, w):
 N_WORK = 22
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def implicit_stiff(x, v, h, theta, LI, LF, ylat, c, R, vc, w, latfac, bfac, W):
     """Stiff sub-flow of one substep: lateral bending, in-plane bending, circumferential springs
     and the drift, each linearised implicitly (theta-method) and condensed onto its elements.
@@ -708,7 +712,7 @@ def implicit_stiff(x, v, h, theta, LI, LF, ylat, c, R, vc, w, latfac, bfac, W):
                 v[k, q] += dv
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def penta_factor(d, e, g, F):
     """Factorise symmetric cyclic pentadiagonal matrices (one per column) for :func:`penta_solve`.
 
@@ -769,7 +773,7 @@ def penta_factor(d, e, g, F):
                                     + g[n - 3, s] * z2[m - 1, s])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _band_solve(F, r, m):
     """Solve the open pentadiagonal blocks (factor in ``F``) for the columns of ``r`` in place."""
     l1 = F[0]
@@ -791,7 +795,7 @@ def _band_solve(F, r, m):
             r[i, s] -= l1[i + 1, s] * r[i + 1, s] + l2[i + 2, s] * r[i + 2, s]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def penta_solve(F, r):
     """Solve with the factors of :func:`penta_factor`; column ``s`` of ``r`` (n, m) with system
     ``s``, the solution overwrites ``r``."""
@@ -817,7 +821,7 @@ def penta_solve(F, r):
         r[n - 1, s] = x1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def cyclic_solve(a, b, r, y, z, cp, dp, up):
     """Solve symmetric cyclic tridiagonal systems (one per column); the solution overwrites ``r``.
 
@@ -858,7 +862,7 @@ def cyclic_solve(a, b, r, y, z, cp, dp, up):
             r[e, s] = y[e, s] - fact * z[e, s]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def select_candidates(x, v, LF, gcode, gpar, terrain, dt, cand, gq):
     """Masses whose tips can touch the ground during the next ``dt``: ``cand[k] = 1``.
 
@@ -880,7 +884,7 @@ def select_candidates(x, v, LF, gcode, gpar, terrain, dt, cand, gq):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def tip_kinematics(x, v, nrm, LI, LF, tip_off, cand, w, tips, rows, owner):
     """Rest-tip kinematics of the tread bristles of the candidate masses (SPEC (50)-(51), (74)).
 
@@ -947,7 +951,7 @@ def tip_kinematics(x, v, nrm, LI, LF, tip_off, cand, w, tips, rows, owner):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def apply_contact(f, out, owner, n, summary, weight):
     """Add tip forces to their masses; accumulate ``weight`` x contact force into the summary."""
     for a in range(n):
@@ -960,7 +964,7 @@ def apply_contact(f, out, owner, n, summary, weight):
         summary[S_CFZ] += weight * out[a, 2]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def contact_summary(out, n, summary):
     """Patch quantities of the last evaluation: normal-force sum, centroid, mean normal, area."""
     nsum = 0.0
@@ -1001,7 +1005,7 @@ def contact_summary(out, n, summary):
     summary[S_MAXPEN] = pen
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _pressure_power(nrm, v, pf, n):
     p = 0.0
     for k in range(n):
@@ -1009,7 +1013,7 @@ def _pressure_power(nrm, v, pf, n):
     return p
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _evaluate(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et, er, wrench,
               tip_off, cand, tips, rows, owner, gq, state, law, lpar, gcode, gpar, terrain, h, out,
               summary, weight):
@@ -1027,7 +1031,7 @@ def _evaluate(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et,
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth, ylat, tip_off,
             c0, R0, vc, w, dt, nsub, law_addr, lpar, gcode, gpar, terrain, summary,
             tips, rows, owner, out, gq, latfac):
@@ -1143,7 +1147,7 @@ def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth
     summary[S_BLOWUP] = bad
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def evaluate_once(x, v, f, nrm, wrench, state, cand, LI, LF, tab, cth, sth, ylat, tip_off,
                   c, R, vc, w, law_addr, lpar, gcode, gpar, terrain, summary, tips, rows, owner,
                   out, h):
@@ -1163,7 +1167,7 @@ def evaluate_once(x, v, f, nrm, wrench, state, cand, LI, LF, tab, cth, sth, ylat
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def total_structural_forces(x, v, f, nrm, LI, LF, tab, cth, sth, ylat, c, R, vc, w, wrench):
     """Every structural force (explicit part + circumferential springs), no contact.
 
@@ -1178,7 +1182,7 @@ def total_structural_forces(x, v, f, nrm, LI, LF, tab, cth, sth, ylat, c, R, vc,
                            True, wrench)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def force_jacobian(x0, state0, cand, LI, LF, tab, cth, sth, ylat, tip_off, c, R, law_addr, lpar,
                    gcode, gpar, terrain, tips, rows, owner, out, eps, K, C):
     """``K = -dF/dx`` and ``C = -dF/dv`` at ``(x0, v = 0)`` by central differences (modal analysis).
