@@ -43,6 +43,11 @@ from hsstm_mj.coupling import frames_numba as fk
 SLIP_SPEED_EPS = 0.05
 
 
+def cross3(a, b) -> np.ndarray:
+    """Cross product of two 3-vectors on Python floats (``np.cross`` costs 20-90 us per call)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 @dataclass
 class WheelState:
     """Kinematics of one wheel body, fresh after ``mj_step1``.
@@ -185,11 +190,12 @@ def make_output(force_world, moment_world_centre, contact_centre, ground_normal,
     contact_centre = np.asarray(contact_centre, dtype=float)
     ground_normal = np.asarray(ground_normal, dtype=float)
     o = np.empty(fk.N_OUT)
+    spin_rate = wheel.spin_rate
     fk.output_frames(wheel.rotation[:, 1].copy(), ground_normal, force_world, moment_world_centre,
-                     wheel.position, contact_centre, wheel.velocity, wheel.spin_rate,
+                     wheel.position, contact_centre, wheel.velocity, spin_rate,
                      effective_radius_m, SLIP_SPEED_EPS, o)
     in_contact = bool(patch_area_m2 > 0.0 or force_world.any())
-    ex = {"v_x": o[fk.O_VX], "v_y": o[fk.O_VY], "omega": wheel.spin_rate}
+    ex = {"v_x": o[fk.O_VX], "v_y": o[fk.O_VY], "omega": spin_rate}
     if extra:
         ex.update(extra)
     return TireOutput(

@@ -213,7 +213,11 @@ class ContactLaw:
     """A registered contact law: its kernel, its per-tip state width and its parameter packer.
 
     ``pack(tire_params) -> float64 array`` builds ``lpar``; ``max_stiffness(tire_params, tip_area)
-    -> float`` bounds the tangent stiffness [N/m] one tip adds to its mass (for the substep choice).
+    -> float`` bounds the tangent stiffness [N/m] one tip adds to its mass in any direction (for the
+    substep choice); the optional ``split_stiffness(tire_params, tip_area) -> (k_normal,
+    k_tangential)`` bounds it along the ground normal and in the ground plane separately, which
+    lets the substep use the structure's own directions (:func:`hsstm_mj.tire.structure.stable_substep`;
+    ``None``: the isotropic bound alone).
     """
 
     name: str
@@ -221,6 +225,7 @@ class ContactLaw:
     n_state: int
     pack: Callable
     max_stiffness: Callable
+    split_stiffness: Callable | None = None
 
     @property
     def address(self) -> int:
@@ -231,8 +236,9 @@ class ContactLaw:
 _REGISTRY: dict[str, ContactLaw] = {}
 
 
-def register_contact_law(name: str, kernel, n_state: int, pack, max_stiffness) -> ContactLaw:
-    """Register (or replace) a contact law under ``name`` and return it.
+def register_contact_law(name: str, kernel, n_state: int, pack, max_stiffness,
+                         split_stiffness=None) -> ContactLaw:
+    """Register (or replace) a contact law under ``name`` and return it (fields: :class:`ContactLaw`).
 
     ``kernel`` must be an ``@njit`` dispatcher compiled with exactly ``CONTACT_LAW_SIG`` (pass that
     signature to ``@njit``); anything else is refused, because the structure calls it through a
@@ -245,7 +251,7 @@ def register_contact_law(name: str, kernel, n_state: int, pack, max_stiffness) -
                          allowed="numba dispatcher with hsstm_mj.tire.structure_numba.CONTACT_LAW_SIG")
     if not (isinstance(n_state, int) and n_state >= 1):
         raise InputError("state width must be a positive integer", key=name, value=n_state)
-    law = ContactLaw(name, kernel, n_state, pack, max_stiffness)
+    law = ContactLaw(name, kernel, n_state, pack, max_stiffness, split_stiffness)
     _REGISTRY[name] = law
     return law
 
@@ -259,19 +265,26 @@ def get_contact_law(name: str) -> ContactLaw:
                          allowed=", ".join(sorted(_REGISTRY))) from None
 
 
-def _rigid_stiffness(params, tip_area: float) -> float:
+def _rigid_split(params, tip_area: float) -> tuple[float, float]:
+    """Normal: the tread's radial spring in series with the penalty; tangential: the bristle."""
     kp = params.k_penalty * tip_area
     kr = params.k_tread_radial * tip_area
-    return kr * kp / (kr + kp) + max(params.k_tread_long, params.k_tread_lat) * tip_area
+    return kr * kp / (kr + kp), max(params.k_tread_long, params.k_tread_lat) * tip_area
+
+
+def _rigid_stiffness(params, tip_area: float) -> float:
+    return sum(_rigid_split(params, tip_area))
+
+
+def _viscous_split(params, tip_area: float) -> tuple[float, float]:
+    return _rigid_split(params, tip_area)[0], 0.0
 
 
 def _viscous_stiffness(params, tip_area: float) -> float:
-    kp = params.k_penalty * tip_area
-    kr = params.k_tread_radial * tip_area
-    return kr * kp / (kr + kp)
+    return _viscous_split(params, tip_area)[0]
 
 
 register_contact_law("rigid_bristle_coulomb", rigid_bristle_coulomb, 4, pack_rigid,
-                     _rigid_stiffness)
+                     _rigid_stiffness, _rigid_split)
 register_contact_law("rigid_viscous_coulomb", rigid_viscous_coulomb, 1, pack_rigid,
-                     _viscous_stiffness)
+                     _viscous_stiffness, _viscous_split)

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from hsstm_mj.coupling.interface import ContactField, TireModel, TireOutput, WheelState, make_output
+from hsstm_mj.coupling.interface import ContactField, TireModel, TireOutput, WheelState, cross3, \
+    make_output
 from hsstm_mj.errors import InputError, SimulationBlowUp
 from hsstm_mj.tire import structure_numba as sk
 from hsstm_mj.tire.contact_numba import ContactLaw, get_contact_law
@@ -156,7 +157,7 @@ class HsstmTire(TireModel):
         self.time += dt
         y_axis = np.asarray(wheel.rotation, dtype=float)[:, 1]
         self.rim_end = (np.asarray(wheel.position) + np.asarray(wheel.velocity) * dt,
-                        y_axis + np.cross(wheel.angular_velocity, y_axis) * dt)
+                        y_axis + cross3(wheel.angular_velocity, y_axis) * dt)
         self.pressure_work += s[sk.S_PWORK]
         self.n_active_tips = int(s[sk.S_NCAND]) * lay.n_tip
         return s
@@ -167,11 +168,11 @@ class HsstmTire(TireModel):
         force = s[sk.S_FX:sk.S_FX + 3].copy()
         moment = s[sk.S_MX:sk.S_MX + 3].copy()
         area = float(s[sk.S_AREA])
-        c_end = np.asarray(wheel.position) + np.asarray(wheel.velocity) * dt
+        c_end = self.rim_end[0]
         if s[sk.S_NSUM] > 0.0:
             centre = s[sk.S_CX:sk.S_CX + 3].copy()
             normal = s[sk.S_NX:sk.S_NX + 3].copy()
-            loaded = float(np.dot(c_end - centre, normal))
+            loaded = float((c_end - centre) @ normal)
             self.effective_radius_m = self.params.unloaded_radius - \
                 (self.params.unloaded_radius - loaded) / 3.0
         else:

@@ -207,13 +207,16 @@ def explicit_stiffness_bound(layout: TireLayout, contact_law) -> tuple[float, fl
     return float(sum(parts.values())), float(damp), parts
 
 
-def explicit_omega_max(layout: TireLayout, n_iter: int = 200) -> float:
+def explicit_omega_max(layout: TireLayout, n_iter: int = 200,
+                       contact: tuple[float, float] | None = None) -> float:
     """Largest angular frequency [rad/s] of the explicit structural part, by power iteration.
 
     The explicit forces (no contact, circumferential springs and lateral bending implicit) are
     linearised about the inflated reference shape
     (:func:`hsstm_mj.tire.structure_numba.force_jacobian`)
-    and the dominant eigenvalue of ``K / m`` is iterated.
+    and the dominant eigenvalue of ``K / m`` is iterated. ``contact = (k_normal, k_tangential)``
+    [N/m per mass] adds the tread contact of every mass at once, ground normal along the mass's
+    radial direction (flat ground under each mass): ``k_n e_r e_r^T + k_t (I - e_r e_r^T)``.
     """
     from hsstm_mj.tire.contact_numba import get_contact_law
     from hsstm_mj.tire.ground_shapes import GroundShape, resolve_ground
@@ -230,6 +233,13 @@ def explicit_omega_max(layout: TireLayout, n_iter: int = 200) -> float:
                       law.pack(layout.params), gcode, gpar, tarr, np.zeros((nt, sk.N_TIPCOL)),
                       np.zeros(nt, dtype=np.int64), np.zeros(nt, dtype=np.int64),
                       np.zeros((nt, sk.N_OUTCOL)), 1e-7, K, C)
+    if contact is not None:
+        k_n, k_t = contact
+        seg = np.arange(n) // layout.n_elm
+        e_r = np.stack([layout.sth[seg], np.zeros(n), layout.cth[seg]], axis=1)
+        blocks = k_t * np.eye(3)[None] + (k_n - k_t) * e_r[:, :, None] * e_r[:, None, :]
+        for k in range(n):
+            K[3 * k:3 * k + 3, 3 * k:3 * k + 3] += blocks[k]
     A = K / layout.mass
     vec = np.random.default_rng(0).normal(size=3 * n)
     lam = 0.0
@@ -240,20 +250,46 @@ def explicit_omega_max(layout: TireLayout, n_iter: int = 200) -> float:
     return math.sqrt(lam)
 
 
-def stable_substep(layout: TireLayout, contact_law) -> float:
-    """Largest substep [s] of the explicit part: ``safety * (2 / w) (sqrt(1 + z^2) - z)``.
+#: the substep stays below this fraction of the stability limit for a ground normal in ANY
+#: direction relative to the belt (Weyl's bound with the contact law's isotropic stiffness)
+ANY_ORIENTATION_MARGIN = 0.9
 
-    ``w^2 = w_s^2 + k_c / m``: ``w_s`` from :func:`explicit_omega_max` (structure) plus the tread
-    contact's tangent stiffness bound ``k_c`` per mass (Weyl's bound for the sum); the damping ratio
-    ``z = c / (2 m w)`` uses the Gershgorin damping bound of :func:`explicit_stiffness_bound`.
-    This is the stability limit of the Verlet kicks with damping; capped by ``max_substep``.
+
+def _verlet_limit(omega: float, damping: float, mass: float) -> float:
+    """Stability limit ``(2 / w)(sqrt(1 + z^2) - z)``, ``z = c / (2 m w)``, of the damped kicks."""
+    z = damping / (2.0 * mass * omega)
+    return 2.0 / omega * (math.sqrt(1.0 + z * z) - z)
+
+
+def stable_substep(layout: TireLayout, contact_law) -> float:
+    """Largest substep [s] of the explicit part.
+
+    ``h = min(safety h_lim(w_flat), ANY_ORIENTATION_MARGIN h_lim(w_any))`` with ``h_lim(w) = (2 /
+    w)(sqrt(1 + z^2) - z)`` the stability limit of the Verlet kicks with damping (``z = c / (2 m
+    w)``, ``c`` the Gershgorin damping bound of :func:`explicit_stiffness_bound`):
+
+    - ``w_flat`` the largest frequency of the explicit structure plus the tread contact of every
+      mass with the ground normal along its radius (:func:`explicit_omega_max` with the law's
+      ``split_stiffness``; the tangential bristles then add to the belt's in-plane modes, the
+      penalty to its soft radial ones);
+    - ``w_any^2 = w_s^2 + k_c / m`` with the law's isotropic bound ``k_c`` (Weyl's bound for the
+      sum), which holds for a ground normal in any direction (cleat flanks, walls).
+
+    A law without ``split_stiffness`` uses ``safety h_lim(w_any)`` alone. Capped by
+    ``max_substep``.
     """
     _, c, parts = explicit_stiffness_bound(layout, contact_law)
     m = layout.mass
-    om = math.sqrt(explicit_omega_max(layout) ** 2 + parts["tread contact"] / m)
-    z = c / (2.0 * m * om)
-    h = 2.0 / om * (math.sqrt(1.0 + z * z) - z)
-    return min(layout.params.safety * h, layout.params.max_substep)
+    p = layout.params
+    w_s = explicit_omega_max(layout)
+    h_any = _verlet_limit(math.sqrt(w_s ** 2 + parts["tread contact"] / m), c, m)
+    if contact_law.split_stiffness is None:
+        h = p.safety * h_any
+    else:
+        k_n, k_t = contact_law.split_stiffness(p, layout.LF[sk.F_TIPAREA])
+        w_flat = explicit_omega_max(layout, contact=(layout.n_tip * k_n, layout.n_tip * k_t))
+        h = min(p.safety * _verlet_limit(w_flat, c, m), ANY_ORIENTATION_MARGIN * h_any)
+    return min(h, p.max_substep)
 
 
 def substeps_for(layout: TireLayout, h_max: float, dt: float) -> int:

@@ -86,11 +86,12 @@ class LuGreParams:
     def contact_law(self, name: str = "lugre") -> ContactLaw:
         """A contact law object for :class:`hsstm_mj.tire.model.HsstmTire` with these values.
 
-        Its ``max_stiffness`` uses these values, so the substep stays stable (passing a raw
-        ``lpar`` to ``HsstmTire`` would keep the default bound).
+        Its ``max_stiffness`` and ``split_stiffness`` use these values, so the substep stays stable
+        (passing a raw ``lpar`` to ``HsstmTire`` would keep the default bounds).
         """
         return ContactLaw(name, ln.lugre_brush, ln.N_STATE_LUGRE, self.vector,
-                          lambda p, area: ln.lugre_max_stiffness(p, area, self.vector(p)))
+                          lambda p, area: ln.lugre_max_stiffness(p, area, self.vector(p)),
+                          lambda p, area: ln.lugre_split_stiffness(p, area, self.vector(p)))
 
 
 def stribeck(v, mu_c: float, mu_s: float, v_s: float, alpha: float) -> np.ndarray:

@@ -176,14 +176,8 @@ def pack_lugre(params) -> np.ndarray:
                         sigma2_x=d["sigma2"], r_y=d["r_y"])
 
 
-def lugre_max_stiffness(params, tip_area: float, lpar: np.ndarray | None = None) -> float:
-    """Tangent stiffness bound [N/m] one tip adds to its belt mass (for the substep choice).
-
-    Normal: the series penalty spring ``k_s`` plus its coupling into friction, ``k_s sqrt(1 +
-    mu_max^2)``; tangential: ``sigma0_max F_max`` with ``F_max`` = :data:`PRESSURE_BOUND_FACTOR` x
-    inflation pressure x tip area; the bristle damping ``c = sigma1_max F_max`` enters as the
-    stiffness with the same explicit limit on the tip's share of the mass, ``c^2 / m_tip``.
-    """
+def _stiffness_terms(params, tip_area: float, lpar: np.ndarray | None):
+    """``(k_s sqrt(1 + mu_max^2), mu_max k_s, sigma0_max F_max + (sigma1_max F_max)^2 / m_tip)``."""
     v = pack_lugre(params) if lpar is None else lpar
     kp = params.k_penalty * tip_area
     kr = params.k_tread_radial * tip_area
@@ -194,8 +188,29 @@ def lugre_max_stiffness(params, tip_area: float, lpar: np.ndarray | None = None)
     c_t = max(v[LG_S1X], v[LG_S1Y]) * f_max
     n_tip = params.n_tread_circ * params.n_tread_lat
     m_tip = params.belt_mass / (params.n_seg * params.n_elm * n_tip)
-    return ks * math.sqrt(1.0 + mu_max * mu_max) + k_t + c_t * c_t / m_tip
+    return ks * math.sqrt(1.0 + mu_max * mu_max), mu_max * ks, k_t + c_t * c_t / m_tip
+
+
+def lugre_max_stiffness(params, tip_area: float, lpar: np.ndarray | None = None) -> float:
+    """Tangent stiffness bound [N/m] one tip adds to its belt mass in any direction (substep).
+
+    Normal: the series penalty spring ``k_s`` plus its coupling into friction, ``k_s sqrt(1 +
+    mu_max^2)``; tangential: ``sigma0_max F_max`` with ``F_max`` = :data:`PRESSURE_BOUND_FACTOR` x
+    inflation pressure x tip area; the bristle damping ``c = sigma1_max F_max`` enters as the
+    stiffness with the same explicit limit on the tip's share of the mass, ``c^2 / m_tip``.
+    """
+    k_normal, _, k_tangential = _stiffness_terms(params, tip_area, lpar)
+    return k_normal + k_tangential
+
+
+def lugre_split_stiffness(params, tip_area: float, lpar: np.ndarray | None = None
+                          ) -> tuple[float, float]:
+    """The bound of :func:`lugre_max_stiffness` split into the ground-normal part ``k_s sqrt(1 +
+    mu_max^2)`` and the in-plane part, which also carries the friction coupling ``mu_max k_s``
+    (the tip Jacobian's normal-to-tangential entry, so counted in both directions)."""
+    k_normal, coupling, k_tangential = _stiffness_terms(params, tip_area, lpar)
+    return k_normal, k_tangential + coupling
 
 
 LUGRE_LAW = register_contact_law("lugre", lugre_brush, N_STATE_LUGRE, pack_lugre,
-                                 lugre_max_stiffness)
+                                 lugre_max_stiffness, lugre_split_stiffness)

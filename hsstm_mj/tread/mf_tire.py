@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from hsstm_mj.coupling.interface import (
-    TireModel, TireOutput, WheelState, make_output, slip_quantities,
+    TireModel, TireOutput, WheelState, cross3, make_output, slip_quantities,
 )
 from hsstm_mj.errors import InputError, SimulationBlowUp
 from hsstm_mj.tread.magic_formula import (
@@ -46,24 +46,19 @@ from hsstm_mj.tread.tir import TirFile
 VERTICAL_MODELS = ("auto", "mf61", "linear")
 
 
-def _cross(a, b) -> np.ndarray:
-    """3-vector cross product on floats (``np.cross`` costs ~20 us per call)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
 def _c_and_w_axes(spin: np.ndarray, n: np.ndarray):
     """C- and W-axis frames as :func:`hsstm_mj.coupling.interface.c_and_w_axes` (same formulas),
     or None when the wheel plane is (nearly) parallel to the ground (``n . z_C < 1e-3``)."""
-    x_c = _cross(spin, n)
+    x_c = cross3(spin, n)
     norm = math.sqrt(x_c @ x_c)
     if norm < 1e-3:
         return None
     x_c = x_c / norm
-    z_c = _cross(x_c, spin)
+    z_c = cross3(x_c, spin)
     c_axes = np.empty((3, 3))
     c_axes[:, 0], c_axes[:, 1], c_axes[:, 2] = x_c, spin, z_c
     w_axes = np.empty((3, 3))
-    w_axes[:, 0], w_axes[:, 1], w_axes[:, 2] = x_c, _cross(n, x_c), n
+    w_axes[:, 0], w_axes[:, 1], w_axes[:, 2] = x_c, cross3(n, x_c), n
     return c_axes, w_axes
 
 
@@ -278,7 +273,7 @@ class MagicFormulaTire(TireModel):
         force_w = np.array([fx, fy, fz])
         moment_w = np.array([out[O.MX], out[O.MY], mz])
         force_world = w_axes @ force_w
-        moment_world = w_axes @ moment_w + _cross(contact - np.asarray(wheel.position), force_world)
+        moment_world = w_axes @ moment_w + cross3(contact - np.asarray(wheel.position), force_world)
         if not (np.all(np.isfinite(force_world)) and np.all(np.isfinite(moment_world))):
             raise SimulationBlowUp(f"MagicFormulaTire at t = {wheel.time:.6g} s: non-finite wrench "
                                    f"(Fz {fz!r}, kappa {kappa_mf!r}, alpha {alpha_mf!r}, vx {vx!r})")

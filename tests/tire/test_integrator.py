@@ -13,10 +13,11 @@ from numba import njit
 
 from hsstm_mj.coupling.interface import WheelState
 from hsstm_mj.errors import InputError, SimulationBlowUp
+from hsstm_mj.tire import structure as st
 from hsstm_mj.tire import structure_numba as sk
 from hsstm_mj.tire import structure_reference as sr
 from hsstm_mj.tire.contact_numba import register_contact_law
-from hsstm_mj.tire.ground_shapes import GroundShape
+from hsstm_mj.tire.ground_shapes import GroundShape, resolve_ground
 from hsstm_mj.tire.model import HsstmTire
 from hsstm_mj.tire.static import press_flat
 
@@ -47,7 +48,11 @@ def test_energy_conserved_to_second_order(ltx):
     v0 = np.random.default_rng(0).normal(size=(p.n_seg * p.n_elm, 3)) * 0.05
     e1 = _energy_error(p, 1.0, v0)
     e2 = _energy_error(p, 0.5, v0)
-    assert e1 < 0.15          # random velocities excite every mode, up to the substep's limit
+    # random velocities excite every mode up to the substep's limit: off the ground the top
+    # structural mode sits at w h = 1.55 of Verlet's 2 (the substep is set for the tire in contact,
+    # stable_substep), where its energy oscillates by about (w h / 2)^2 / (1 - (w h / 2)^2) = 1.5x
+    # its share; measured 0.19 (0.039 at h / 2): bounded, not growing
+    assert e1 < 0.25
     assert e2 < e1 / 3.0      # second order
 
 
@@ -81,6 +86,42 @@ def test_automatic_substep_is_stable_and_not_overly_conservative(ltx):
     with pytest.raises(SimulationBlowUp, match="mass"):
         for _ in range(300):
             fast.step(w, ground, 1e-3)
+
+
+def test_substep_frequency_with_flat_contact_matches_dense_eigenvalues(ltx):
+    """Reference: the largest eigenvalue of the dense K / m (numpy eig) of the explicit part about the
+    reference shape plus the per-mass tread blocks ``k_n e_r e_r^T + k_t (I - e_r e_r^T)`` built
+    here from the segment angles; the power iteration must agree within 0.1 % (it converges from
+    below, and an underestimate would make the substep too long). The orientation bound stays
+    within ANY_ORIENTATION_MARGIN of its limit (its construction), and the in-contact frequency
+    lies between the structure's own and Weyl's bound."""
+    t = HsstmTire(ltx)
+    lay = t.layout
+    k_n, k_t = t.law.split_stiffness(ltx, lay.LF[sk.F_TIPAREA])
+    k_n *= lay.n_tip
+    k_t *= lay.n_tip
+    w_flat = st.explicit_omega_max(lay, contact=(k_n, k_t))
+    w_s = st.explicit_omega_max(lay)
+    n = lay.n_mass
+    K = np.empty((3 * n, 3 * n))
+    nt = n * lay.n_tip
+    gcode, gpar, tarr = resolve_ground(FAR)
+    sk.force_jacobian(np.ascontiguousarray(lay.world_positions(np.zeros(3), np.eye(3))),
+                      np.zeros((nt, t.law.n_state)), np.zeros(n, dtype=np.int64), lay.LI, lay.LF,
+                      lay.tab, lay.cth, lay.sth, lay.ylat, lay.tip_off, np.zeros(3), np.eye(3),
+                      t.law.address, t.lpar, gcode, gpar, tarr, np.zeros((nt, sk.N_TIPCOL)),
+                      np.zeros(nt, dtype=np.int64), np.zeros(nt, dtype=np.int64),
+                      np.zeros((nt, sk.N_OUTCOL)), 1e-7, K, np.empty((3 * n, 3 * n)))
+    for k in range(n):
+        th = (k // lay.n_elm) * lay.LF[sk.F_DTH]
+        e_r = np.array([np.sin(th), 0.0, np.cos(th)])
+        K[3 * k:3 * k + 3, 3 * k:3 * k + 3] += k_t * np.eye(3) + (k_n - k_t) * np.outer(e_r, e_r)
+    w_dense = np.sqrt(np.max(np.abs(np.linalg.eigvals(K / lay.mass))))
+    assert w_flat == pytest.approx(w_dense, rel=1e-3)
+    w_any = np.sqrt(w_s ** 2 + t.law.max_stiffness(ltx, lay.LF[sk.F_TIPAREA]) * lay.n_tip / lay.mass)
+    assert w_s < w_flat < w_any
+    z = st.explicit_stiffness_bound(lay, t.law)[1] / (2.0 * lay.mass * w_any)
+    assert t.h_max <= st.ANY_ORIENTATION_MARGIN * 2.0 / w_any * (np.sqrt(1 + z * z) - z) * (1 + 1e-12)
 
 
 def test_refuses_a_substep_count_beyond_the_limit(ltx):
