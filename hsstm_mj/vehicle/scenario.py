@@ -195,6 +195,18 @@ class VehicleScenario(Scenario):
             "static_tyre_deflection_m": dict(zip(CORNERS, s.deflection_m)),
             "tire_source": self.params.source}}
 
+    # ------------------------------------------------------------------ video / viewer hooks
+    def overlay_forces(self, model, data) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Force arrows of the video overlay: each tyre's force (``xfrc_applied`` of its wheel body,
+        world frame) at the wheel's COM. The chassis, which the camera follows, carries none."""
+        return [(data.xipos[b].copy(), data.xfrc_applied[b, :3].copy()) for b in self.vehicle.wheels]
+
+    def readout(self, model, data) -> dict[str, str]:
+        """Readout rows: the vertical and lateral tyre forces of the four corners [N]."""
+        f = data.xfrc_applied[self.vehicle.wheels, :3]
+        return {f"F_z {' '.join(CORNERS)}": " ".join(f"{v:.0f}" for v in f[:, 2]) + " N",
+                f"F_y {' '.join(CORNERS)}": " ".join(f"{v:.0f}" for v in f[:, 1]) + " N"}
+
     # ------------------------------------------------------------------ run
     def run(self, out_dir: Path) -> RunResult:
         sim = self.build()

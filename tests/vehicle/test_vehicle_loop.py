@@ -7,6 +7,7 @@ TireCoupling path (same physics, different floating-point order: agreement to ro
 over the run, 1e-6 relative).
 """
 import numpy as np
+import pytest
 
 from hsstm_mj.run import run_scenario
 
@@ -49,3 +50,26 @@ def test_rerun_is_bit_identical(tmp_path):
     assert (tmp_path / "a" / "timeseries.npz").read_bytes() == \
         (tmp_path / "b" / "timeseries.npz").read_bytes()
     assert a["metrics"] == b["metrics"]
+
+
+def test_video_overlay_shows_the_tyre_forces(make_scenario):
+    """The video/viewer overlay follows the chassis, which carries no applied force: the scenario's
+    hooks give the four tyre forces instead. Reference: vertical equilibrium (driving straight on
+    flat ground, the tyres' vertical forces carry the vehicle's weight; 1 % for the suspension
+    still settling after 0.5 s), and the readout lists the same forces."""
+    from hsstm_mj.viz.overlay import readout
+    from hsstm_mj.viz.scene import body_forces
+
+    sc = make_scenario(scenario={"duration_s": 0.5})
+    sim = sc.build()
+    sim.observers.append(lambda m, d: None)
+    sim.run()
+    forces = body_forces(sc, sc.model, sc.data, int(sc.vehicle.chassis))
+    assert len(forces) == 4
+    fz = sum(f[2] for _, f in forces)
+    assert fz == pytest.approx(sc.vehicle.static.weight_n, rel=0.01)
+    for (p, _), b in zip(forces, sc.vehicle.wheels):
+        assert np.allclose(p, sc.data.xipos[b])
+    rows = dict(readout(sc, sc.model, sc.data, int(sc.vehicle.chassis), None))
+    assert rows["F_z fl fr rl rr"].endswith(" N")
+    assert sum(float(v) for v in rows["F_z fl fr rl rr"][:-2].split()) == pytest.approx(fz, abs=3.0)
