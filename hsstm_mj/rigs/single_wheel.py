@@ -25,6 +25,7 @@ from hsstm_mj.coupling.hook import TireCoupling
 from hsstm_mj.coupling.interface import SLIP_SPEED_EPS
 from hsstm_mj.errors import InputError, SimulationBlowUp
 from hsstm_mj.paths import MODELS_DIR
+from hsstm_mj.rigs import hsstm_monitor_numba as hm
 from hsstm_mj.rigs import single_wheel_fast
 from hsstm_mj.run import write_npz_deterministic
 from hsstm_mj.scenario import Channel, FreeTable, Param, RunResult, Scenario
@@ -136,14 +137,8 @@ class HsstmPassMonitor:
         self.loaded = np.zeros(nt, dtype=bool)
         self.last_phi = np.full(nt, -np.inf)
         self.last_pos = np.zeros((nt, 3))
-        self.sq_err = 0.0
-        self.n_err = 0
+        self.acc = np.zeros(hm.N_ACC)
         self.phi = 0.0
-        self.entries = 0
-        self.chatter = 0
-        self.chatter_force = 0.0
-        self.total_force = 0.0
-        self.recontacts = 0
         self.pitch = 2.0 * math.pi / (lay.n_seg * tire.params.n_tread_circ)
         self.k = 0
         self.sum_r = np.zeros((self.n_bins, lay.n_elm))
@@ -151,29 +146,48 @@ class HsstmPassMonitor:
         self.count = np.zeros((self.n_bins, lay.n_elm))
 
     def update(self, t: float, omega: float, dt: float) -> None:
-        """After a rig step at time ``t`` with wheel spin rate ``omega`` [rad/s]."""
+        """After a rig step at time ``t`` with wheel spin rate ``omega`` [rad/s]: the contact
+        counters by :func:`hsstm_mj.rigs.hsstm_monitor_numba.monitor_step`, the belt profile."""
+        self.phi += abs(omega) * dt
+        tire = self.tire
+        n = int(np.count_nonzero(tire.cand)) * tire.layout.n_tip
+        hm.monitor_step(tire._tips, tire._out, tire._rows, n, self.phi, dt, self.pitch,
+                        t >= self.t_start, self.loaded, self.last_phi, self.last_pos, self.acc)
+        self._sample_belt(t)
+
+    def update_reference(self, t: float, omega: float, dt: float) -> None:
+        """NumPy reference of :meth:`update` (from :meth:`HsstmTire.contact_tips`)."""
         self.phi += abs(omega) * dt
         tips = self.tire.contact_tips()
         rows = tips["rows"]
         now = np.zeros_like(self.loaded)
         now[rows] = True
         if t >= self.t_start:
+            a = self.acc
             both = self.loaded[rows]
             if both.any():
                 e_t = tips["e_t"][both]
                 moved = ((tips["positions"][both] - self.last_pos[rows[both]]) * e_t).sum(axis=1)
                 law = (tips["velocities"][both] * e_t).sum(axis=1)
-                self.sq_err += float(np.sum((law - moved / dt) ** 2))
-                self.n_err += int(both.sum())
+                a[hm.A_SQ_ERR] += float(np.sum((law - moved / dt) ** 2))
+                a[hm.A_N_ERR] += int(both.sum())
             entered = now & ~self.loaded
             since = self.phi - self.last_phi
-            self.entries += int(entered.sum())
+            a[hm.A_ENTRIES] += int(entered.sum())
             bounced = entered & (since < self.pitch)
-            self.chatter += int(np.count_nonzero(bounced))
-            self.chatter_force += float(tips["normal_force"][bounced[rows]].sum())
-            self.total_force += float(tips["normal_force"].sum())
-            self.recontacts += int(np.count_nonzero(entered & (since >= self.pitch)
-                                                    & (since < math.pi)))
+            a[hm.A_CHATTER] += int(np.count_nonzero(bounced))
+            a[hm.A_CHATTER_FORCE] += float(tips["normal_force"][bounced[rows]].sum())
+            a[hm.A_TOTAL_FORCE] += float(tips["normal_force"].sum())
+            a[hm.A_RECONTACTS] += int(np.count_nonzero(entered & (since >= self.pitch)
+                                                       & (since < math.pi)))
+        self.last_phi[now] = self.phi
+        self.last_pos[rows] = tips["positions"]
+        self.loaded = now
+        self._sample_belt(t)
+
+    def _sample_belt(self, t: float) -> None:
+        """Every ``sample_every`` steps of the window: the belt deflection into the angle bins."""
+        if t >= self.t_start:
             if self.k % self.every == 0:
                 d = self.tire.belt_deflection()
                 dth = 2.0 * math.pi / self.n_bins
@@ -183,17 +197,18 @@ class HsstmPassMonitor:
                 np.add.at(self.sum_y, (b, cols), d["lateral_m"])
                 np.add.at(self.count, (b, cols), 1.0)
             self.k += 1
-        self.last_phi[now] = self.phi
-        self.last_pos[rows] = tips["positions"]
-        self.loaded = now
 
     def metrics(self) -> dict:
         prof = self.profile()
-        return {"contact_entries": float(self.entries),
-                "contact_chatter_fraction": self.chatter / max(self.entries, 1),
-                "contact_chatter_load": self.chatter_force / max(self.total_force, 1e-30),
-                "contact_recontact_fraction": self.recontacts / max(self.entries, 1),
-                "tip_velocity_error_rms_m_per_s": math.sqrt(self.sq_err / max(self.n_err, 1)),
+        a = self.acc
+        entries = a[hm.A_ENTRIES]
+        return {"contact_entries": float(entries),
+                "contact_chatter_fraction": float(a[hm.A_CHATTER] / max(entries, 1.0)),
+                "contact_chatter_load": float(a[hm.A_CHATTER_FORCE]
+                                              / max(a[hm.A_TOTAL_FORCE], 1e-30)),
+                "contact_recontact_fraction": float(a[hm.A_RECONTACTS] / max(entries, 1.0)),
+                "tip_velocity_error_rms_m_per_s": math.sqrt(a[hm.A_SQ_ERR]
+                                                            / max(a[hm.A_N_ERR], 1.0)),
                 "belt_radial_deflection_max_m": float(np.nanmax(prof["belt_radial_mean_m"]))
                 if np.any(self.count) else float("nan")}
 
