@@ -127,7 +127,16 @@ def plastic_sinkage(soil, z_u, p_u):
 
     ``k_u`` is :func:`effective_unloading_stiffness`; returns 0 for virgin soil.
     """
-    k_u = effective_unloading_stiffness(soil, z_u, p_u)
+    return plastic_sinkage_k(soil[I_K0], soil[I_AU], z_u, p_u)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def plastic_sinkage_k(k_0, a_u, z_u, p_u):
+    """:func:`plastic_sinkage` from the scalars ``k_0``, ``A_u`` of the soil (for kernels that
+    hoist them out of a node loop; passing the soil vector costs reference counts per call)."""
+    k_u = k_0 + a_u * z_u
+    if z_u > 0.0 and k_u * z_u < p_u:
+        k_u = p_u / z_u
     if k_u <= 0.0:
         return 0.0
     return max(0.0, z_u - p_u / k_u)

@@ -101,6 +101,7 @@ def pack_footprint(length_m: float, width_m: float, tread_width_m: float, *, n_e
     lp[sc.P_REQ] = math.sqrt(area / math.pi)
     lp[sc.P_DH] = 4.0 * area / (2.0 * (w + length))
     lp[sc.P_BOX:sc.P_BOX + 4] = -1.0
+    lp[sc.P_MEMO_N] = np.nan              # empty z_u ** n memo
     if soil is not None:
         vec = soil.packed() if hasattr(soil, "packed") else np.asarray(soil, dtype=float)
         if vec.shape != (N_PARAMS,):

@@ -56,8 +56,9 @@ side the tire moves towards (the sidewall face): the lateral force ``F sin(alpha
 Parameter vector ``lpar`` (layout ``P_*``, ``D_*``): tire geometry and options set by
 :func:`hsstm_mj.tire.soil_contact.pack_soil`, the soil vector and the rim velocity bound each step by
 :func:`hsstm_mj.tire.soil_contact.prepare_lpar`, and the law's memory (loaded-node box, contact-patch
-geometry for ``b``) and diagnostics, written by the law when it commits (``dt > 0``). With
-``dt = 0`` the law evaluates without changing the grid, the tip state or ``lpar``.
+geometry for ``b``), diagnostics and a cache of ``z_u ** n`` (``P_MEMO``), written by the law when
+it commits (``dt > 0``). With ``dt = 0`` the law evaluates without changing the grid, the tip state
+or ``lpar``.
 """
 from __future__ import annotations
 
@@ -67,7 +68,10 @@ import numpy as np
 from numba import njit
 
 from hsstm_mj.soil import laws_numba as soil_laws
-from hsstm_mj.soil.layout import I_MU_CAP, I_SHEAR_LAW, N_PARAMS, SHEAR_SNOW
+from hsstm_mj.soil.layout import (
+    FLAG_FAILED, FLAG_INTACT, I_AU, I_C, I_DAMPING, I_K0, I_K_SHEAR, I_KC, I_KPHI, I_MU_CAP, I_N,
+    I_NORMAL_LAW, I_PHI, I_SHEAR_LAW, N_PARAMS, NORMAL_BEKKER, SHEAR_JANOSI, SHEAR_SNOW,
+)
 from hsstm_mj.terrain.grid_numba import G_NX, G_NY, G_SPACING, G_TILE, G_X0, G_Y0, node_response
 from hsstm_mj.tire import structure_numba as sk
 
@@ -101,7 +105,13 @@ D_STATUS = 26     # 0 ok; -2 a footprint met an unallocated tile
 D_FZ_GRID = 27    # vertical force the grid carries: sum of p x covered cell area [N]
 D_DEPTH = 28      # bulldozing depth below the soil surface ahead [m]
 P_SOIL = 29       # packed soil vector (hsstm_mj.soil.layout), N_PARAMS values
-N_LPAR = P_SOIL + N_PARAMS
+# cache of the Bekker law's z_u ** n (a pure memo, see soil_tip_contact): the exponent it holds
+# values for (NaN: empty) and MEMO_SIZE^2 (key z_u, value z_u ** n) pairs, node (i, j) at
+# 2 ((i mod MEMO_SIZE) MEMO_SIZE + j mod MEMO_SIZE)
+P_MEMO_N = P_SOIL + N_PARAMS
+P_MEMO = P_MEMO_N + 1
+MEMO_SIZE = 64
+N_LPAR = P_MEMO + 2 * MEMO_SIZE * MEMO_SIZE
 
 #: tip-state columns: shear displacement along e_t and e_y [m]; the tip position at the last commit
 #: (world, 3 columns from ``S_PX``) and whether it is set (``S_HAVE``). ``j`` grows by the tip's
@@ -141,9 +151,39 @@ def _div(a, b, inv_b):
     return int((a + 0.5) * inv_b)
 
 
+# ---- per-tip work columns of soil_tip_contact (float64 (n, N_TW)) ----------------------------
+C_EXT = 0         # footprint (u_lo, u_hi, v_lo, v_hi) in the tip's plane [m]
+C_SIDE = 4        # +1 / -1 on the outermost tip column of the +/- spin-axis tread edge, else 0
+C_HU = 5          # half sizes of a node's cell in the tip's plane coordinates [m]
+C_HV = 6
+C_XC = 7          # footprint corners (u_lo v_lo, u_lo v_hi, u_hi v_lo, u_hi v_hi): x (4), y (4)
+C_YC = 11
+C_JT = 15         # shear displacement along e_t, e_y this call [m]
+C_JL = 16
+C_FN = 17         # sums over the tip's shares of loaded cells: p dA (intact nodes) [N]
+C_DA = 18         #   dA (intact nodes) [m^2]
+C_FNF = 19        #   p dA, dA over nodes whose law branch failed (snow shear)
+C_DAF = 20
+C_SW = 21         #   shares
+C_JM = 22         # |j| [m]
+C_TAU = 23        # sum tau dA when tau is computed per share (adhesion cap) [N]
+C_EXPM1 = 24      # expm1(-|j|/K) of the Janosi law
+C_AREA = 25       # loaded surface area sum dA [m^2] (bulldozing weights)
+N_TW = 26
+# ---- per-node work columns (float64 (n_u, N_NW), nodes of the union box) ---------------------
+W_SUM = 0         # coverage sum_a w_an; once loaded: the normaliser max(1, sum_a w_an)
+W_Z = 1           # coverage-weighted tire surface height [m]
+W_P = 2           # pressure [Pa], 0 when not loaded
+W_FL = 3          # law branch flag
+W_X = 4           # node position [m] (loaded nodes)
+W_Y = 5
+N_NW = 6
+
+
 @njit(cache=True, error_model="numpy")
-def footprint_extents(tips, rows, n_rows, lpar, ext, side):
-    """Footprint of every tip in its tangent plane: ``ext[a] = (u_lo, u_hi, v_lo, v_hi)`` [m].
+def footprint_extents(tips, rows, n_rows, lpar, tw):
+    """Footprint of every tip in its tangent plane: ``tw[a, C_EXT:C_EXT + 4] = (u_lo, u_hi, v_lo,
+    v_hi)`` [m].
 
     The tread surface is tiled by the tips themselves: each footprint reaches half-way to the
     neighbouring tip along ``e_t`` (the next / previous tip of the same strip, across segment
@@ -153,8 +193,8 @@ def footprint_extents(tips, rows, n_rows, lpar, ext, side):
     edges, and tips whose neighbour is not in the candidate set, use the nominal ``L_t / 2``,
     ``L_l / 2`` on that side. ``rows`` maps a tip to its state row ``k n_tip + q`` (mass ``k =
     i N_elm + j``, tip ``q = i_c n_lat + i_l``); ``n_rows`` is the number of state rows.
-    ``side[a]`` is +1 for a tip of the outermost column on the +spin-axis tread edge, -1 on the
-    other edge, 0 elsewhere.
+    ``tw[a, C_SIDE]`` is +1 for a tip of the outermost column on the +spin-axis tread edge, -1 on
+    the other edge, 0 elsewhere.
     """
     n = tips.shape[0]
     ne = int(lpar[P_NE])
@@ -199,29 +239,29 @@ def footprint_extents(tips, rows, n_rows, lpar, ext, side):
             r_right = (k - 1) * ntip + ic * nlat + nlat - 1
         else:
             r_right = -1
-        side[a] = 1.0 if r_left < 0 else (-1.0 if r_right < 0 else 0.0)
+        tw[a, C_SIDE] = 1.0 if r_left < 0 else (-1.0 if r_right < 0 else 0.0)
         etx = tips[a, sk.T_ET]
         ety = tips[a, sk.T_ET + 1]
         etz = tips[a, sk.T_ET + 2]
         eyx = tips[a, sk.T_EY]
         eyy = tips[a, sk.T_EY + 1]
         eyz = tips[a, sk.T_EY + 2]
-        ext[a, 0] = -_half_gap(tips, a, where[r_prev], -etx, -ety, -etz, ht)
-        ext[a, 1] = _half_gap(tips, a, where[r_next], etx, ety, etz, ht)
-        ext[a, 2] = -_half_gap(tips, a, where[r_right] if r_right >= 0 else -1, -eyx, -eyy, -eyz,
-                               hl)
-        ext[a, 3] = _half_gap(tips, a, where[r_left] if r_left >= 0 else -1, eyx, eyy, eyz, hl)
+        tw[a, C_EXT] = -_half_gap(tips, a, where[r_prev], -etx, -ety, -etz, ht)
+        tw[a, C_EXT + 1] = _half_gap(tips, a, where[r_next], etx, ety, etz, ht)
+        tw[a, C_EXT + 2] = -_half_gap(tips, a, where[r_right] if r_right >= 0 else -1, -eyx, -eyy,
+                                      -eyz, hl)
+        tw[a, C_EXT + 3] = _half_gap(tips, a, where[r_left] if r_left >= 0 else -1, eyx, eyy, eyz,
+                                     hl)
 
 
 @njit(cache=True, error_model="numpy")
-def _spread_bulldozing(tips, side, out, n, f_lon, f_lat, hdx, hdy, ayx, ayy):
+def _spread_bulldozing(tips, tw, out, n, f_lon, f_lat, hdx, hdy, ayx, ayy):
     """Distribute the bulldozing force over the loaded tips (module docstring, SPEC (11), (26)).
 
     Heading part ``f_lon`` on the front arc, weights ``dA max(0, sgn e_r . heading)`` (``sgn``
     the side the tire moves towards); spin-axis part ``f_lat`` on the tips of the tread edge facing
-    the lateral motion (outermost tip column of the edge mass), weights ``dA``. A part whose tips
-    carry no weight goes to all loaded tips by area. ``out[a, O_PRESSURE]`` holds the tip's loaded
-    surface area at this point (the caller normalises afterwards).
+    the lateral motion (outermost tip column of the edge mass, ``tw[a, C_SIDE]``), weights ``dA``
+    (``tw[a, C_AREA]``). A part whose tips carry no weight goes to all loaded tips by area.
     """
     sgn = 1.0 if f_lon < 0.0 else -1.0   # the force opposes the motion: motion side = -sign(f)
     facing = 1.0 if f_lat < 0.0 else -1.0
@@ -231,26 +271,26 @@ def _spread_bulldozing(tips, side, out, n, f_lon, f_lat, hdx, hdy, ayx, ayy):
     for a in range(n):
         if out[a, sk.O_CONTACT] <= 0.0:
             continue
-        area = out[a, sk.O_PRESSURE]
+        area = tw[a, C_AREA]
         w_all += area
         c = sgn * (tips[a, sk.T_ER] * hdx + tips[a, sk.T_ER + 1] * hdy)
         if c > 0.0:
             w_lon += area * c
-        if side[a] == facing:
+        if tw[a, C_SIDE] == facing:
             w_lat += area
     if w_all <= 0.0:
         return
     for a in range(n):
         if out[a, sk.O_CONTACT] <= 0.0:
             continue
-        area = out[a, sk.O_PRESSURE]
+        area = tw[a, C_AREA]
         if w_lon > 0.0:
             c = sgn * (tips[a, sk.T_ER] * hdx + tips[a, sk.T_ER + 1] * hdy)
             wl = area * c / w_lon if c > 0.0 else 0.0
         else:
             wl = area / w_all
         if w_lat > 0.0:
-            wy = area / w_lat if side[a] == facing else 0.0
+            wy = area / w_lat if tw[a, C_SIDE] == facing else 0.0
         else:
             wy = area / w_all
         out[a, 0] += wl * f_lon * hdx + wy * f_lat * ayx
@@ -264,14 +304,6 @@ def _overlap(a0, a1, b0, b1):
     return d if d > 0.0 else 0.0
 
 
-@njit(cache=True, inline="always")
-def _share(u, v, hu, hv, ext, a):
-    """Fraction of a node's cell (half sizes ``hu, hv`` in the tip's plane coordinates, centred
-    at the node's ``(u, v)``) covered by tip ``a``'s footprint ``ext[a]``."""
-    return _overlap(u - hu, u + hu, ext[a, 0], ext[a, 1]) \
-        * _overlap(v - hv, v + hv, ext[a, 2], ext[a, 3]) / (4.0 * hu * hv)
-
-
 @njit(sk.CONTACT_LAW_SIG, cache=True, error_model="numpy")
 def soil_tip_contact(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
     """Load the grid under the tread tips and return the soil forces on the tips.
@@ -280,6 +312,13 @@ def soil_tip_contact(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
     (163)-(170) shear, (11)/(25)-(26) bulldozing. ``terrain`` must be the deformable grid the
     soil in ``lpar`` belongs to; ``gcode, gpar`` are not used. Commits the node history, the tip
     shear memory and the law memory in ``lpar`` only when ``dt > 0``.
+
+    Work: the tips' boxes of node cells and their overlaps are found once (passes 0 and 1) and
+    reused for the tips' shares (pass 3); the Bekker law and the Janosi law are inlined with this
+    call's constants, operation for operation as :func:`hsstm_mj.soil.laws_numba.normal_pressure`
+    and :func:`~hsstm_mj.soil.laws_numba.shear_stress`, with ``z_u ** n`` from a memo in ``lpar``
+    (``P_MEMO``: keyed by the value of ``z_u``, so a hit is the power bit for bit); the other laws
+    call :func:`~hsstm_mj.terrain.grid_numba.node_response`.
     """
     n = tips.shape[0]
     commit = dt > 0.0
@@ -315,11 +354,12 @@ def soil_tip_contact(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
     d_h = lpar[P_DH]
     status = 0.0
     # ---- pass 0: footprints, the node cells each can overlap, union box, mean lateral axis ----
-    ext = np.empty((n, 4))
-    side = np.empty(n)
-    footprint_extents(tips, rows, state.shape[0], lpar, ext, side)
-    box = np.empty((n, 4), dtype=np.int64)
-    half = np.empty((n, 2))
+    tw = np.empty((n, N_TW))
+    footprint_extents(tips, rows, state.shape[0], lpar, tw)
+    # per tip: box of node cells (i0, i1, j0, j1; i1 < i0: none), first of its pairs, and (for the
+    # first n_jan rows) the tips whose Janosi factor is evaluated in the batch of pass 3
+    ti = np.empty((n + 1, 6), dtype=np.int64)
+    n_pairs = 0          # cells in the tips' boxes
     i_min = nx
     i_max = -1
     j_min = ny
@@ -333,36 +373,55 @@ def soil_tip_contact(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
         eyy = tips[a, sk.T_EY + 1]
         ayx += eyx
         ayy += eyy
-        box[a, 0] = 1
-        box[a, 1] = 0
+        ti[a, 0] = 1
+        ti[a, 1] = 0
         det = abs(etx * eyy - ety * eyx)
         if det < DET_MIN:
             continue
-        half[a, 0] = 0.5 * s * (abs(eyy) + abs(eyx)) / det
-        half[a, 1] = 0.5 * s * (abs(ety) + abs(etx)) / det
-        x_lo = np.inf
-        x_hi = -np.inf
-        y_lo = np.inf
-        y_hi = -np.inf
-        for c in range(4):
-            u = ext[a, 0] if c < 2 else ext[a, 1]
-            v = ext[a, 2] if c % 2 == 0 else ext[a, 3]
-            xc = tips[a, 0] + u * etx + v * eyx
-            yc = tips[a, 1] + u * ety + v * eyy
-            x_lo = min(x_lo, xc)
-            x_hi = max(x_hi, xc)
-            y_lo = min(y_lo, yc)
-            y_hi = max(y_hi, yc)
+        tw[a, C_HU] = 0.5 * s * (abs(eyy) + abs(eyx)) / det
+        tw[a, C_HV] = 0.5 * s * (abs(ety) + abs(etx)) / det
+        # the four corners (u_lo|u_hi, v_lo|v_hi) of the footprint and their bounding box
+        px = tips[a, 0]
+        py = tips[a, 1]
+        ux0 = tw[a, C_EXT] * etx
+        ux1 = tw[a, C_EXT + 1] * etx
+        vx0 = tw[a, C_EXT + 2] * eyx
+        vx1 = tw[a, C_EXT + 3] * eyx
+        uy0 = tw[a, C_EXT] * ety
+        uy1 = tw[a, C_EXT + 1] * ety
+        vy0 = tw[a, C_EXT + 2] * eyy
+        vy1 = tw[a, C_EXT + 3] * eyy
+        x00 = px + ux0 + vx0
+        x01 = px + ux0 + vx1
+        x10 = px + ux1 + vx0
+        x11 = px + ux1 + vx1
+        y00 = py + uy0 + vy0
+        y01 = py + uy0 + vy1
+        y10 = py + uy1 + vy0
+        y11 = py + uy1 + vy1
+        tw[a, C_XC] = x00
+        tw[a, C_XC + 1] = x01
+        tw[a, C_XC + 2] = x10
+        tw[a, C_XC + 3] = x11
+        tw[a, C_YC] = y00
+        tw[a, C_YC + 1] = y01
+        tw[a, C_YC + 2] = y10
+        tw[a, C_YC + 3] = y11
+        x_lo = min(min(x00, x01), min(x10, x11))
+        x_hi = max(max(x00, x01), max(x10, x11))
+        y_lo = min(min(y00, y01), min(y10, y11))
+        y_hi = max(max(y00, y01), max(y10, y11))
         i0 = max(0, int(math.ceil((x_lo - 0.5 * s - x0) / s)))
         i1 = min(nx - 1, int(math.floor((x_hi + 0.5 * s - x0) / s)))
         j0 = max(0, int(math.ceil((y_lo - 0.5 * s - y0) / s)))
         j1 = min(ny - 1, int(math.floor((y_hi + 0.5 * s - y0) / s)))
         if i1 < i0 or j1 < j0:
             continue
-        box[a, 0] = i0
-        box[a, 1] = i1
-        box[a, 2] = j0
-        box[a, 3] = j1
+        ti[a, 0] = i0
+        ti[a, 1] = i1
+        ti[a, 2] = j0
+        ti[a, 3] = j1
+        n_pairs += (i1 - i0 + 1) * (j1 - j0 + 1)
         i_min = min(i_min, i0)
         i_max = max(i_max, i1)
         j_min = min(j_min, j0)
@@ -389,13 +448,16 @@ def soil_tip_contact(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
     n_i = max(i_max - i_min + 1, 0)
     n_j = max(j_max - j_min + 1, 0)
     n_u = n_i * n_j
-    wsum = np.zeros(n_u)
-    zsum = np.zeros(n_u)
-    pn = np.zeros(n_u)
-    fln = np.zeros(n_u)
+    nw = np.zeros((n_u, N_NW))
+    # the cells a tip covers (w > 0): node index and overlap (length x width in the tip's plane),
+    # tip a's from ti[a, 4] to ti[a + 1, 4] - 1; found once here, reused by pass 3
+    pidx = np.empty(n_pairs, dtype=np.int64)
+    povl = np.empty(n_pairs)
     # ---- pass 1: coverage of every cell and the coverage-weighted tire surface height ---------
+    k = 0
     for a in range(n):
-        if box[a, 1] < box[a, 0]:
+        ti[a, 4] = k
+        if ti[a, 1] < ti[a, 0]:
             continue
         etx = tips[a, sk.T_ET]
         ety = tips[a, sk.T_ET + 1]
@@ -404,20 +466,35 @@ def soil_tip_contact(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
         eyy = tips[a, sk.T_EY + 1]
         eyz = tips[a, sk.T_EY + 2]
         inv_det = 1.0 / (etx * eyy - ety * eyx)
-        hu = half[a, 0]
-        hv = half[a, 1]
-        for i in range(box[a, 0], box[a, 1] + 1):
-            dx = x0 + i * s - tips[a, 0]
+        hu = tw[a, C_HU]
+        hv = tw[a, C_HV]
+        area4 = 4.0 * hu * hv
+        e0 = tw[a, C_EXT]
+        e1 = tw[a, C_EXT + 1]
+        e2 = tw[a, C_EXT + 2]
+        e3 = tw[a, C_EXT + 3]
+        px = tips[a, 0]
+        py = tips[a, 1]
+        pz = tips[a, 2]
+        j0 = ti[a, 2]
+        j1 = ti[a, 3] + 1
+        for i in range(ti[a, 0], ti[a, 1] + 1):
+            dx = x0 + i * s - px
             base = (i - i_min) * n_j - j_min
-            for j in range(box[a, 2], box[a, 3] + 1):
-                dy = y0 + j * s - tips[a, 1]
+            for j in range(j0, j1):
+                dy = y0 + j * s - py
                 u = (dx * eyy - dy * eyx) * inv_det
                 v = (etx * dy - ety * dx) * inv_det
-                w = _share(u, v, hu, hv, ext, a)
+                o = _overlap(u - hu, u + hu, e0, e1) * _overlap(v - hv, v + hv, e2, e3)
+                w = o / area4
                 if w > 0.0:
                     idx = base + j
-                    wsum[idx] += w
-                    zsum[idx] += w * (tips[a, 2] + u * etz + v * eyz)
+                    pidx[k] = idx
+                    povl[k] = o
+                    k += 1
+                    nw[idx, W_SUM] += w
+                    nw[idx, W_Z] += w * (pz + u * etz + v * eyz)
+    ti[n, 4] = k
     # ---- pass 2: load the covered nodes; release the nodes the tire left ---------------------
     sink_max = 0.0
     z_low = np.inf
@@ -428,39 +505,107 @@ def soil_tip_contact(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
     li1 = -1
     lj0 = ny
     lj1 = -1
+    # the multi-pass Bekker law (SPEC (150), (157)/(158)) inlined with this call's constants:
+    # soil_laws.normal_pressure / node_response operation for operation
+    bekker = int(soil[I_NORMAL_LAW]) == NORMAL_BEKKER
+    n_exp = soil[I_N]
+    kb = soil[I_KC] / max(b, soil_laws.GEOM_MIN) + soil[I_KPHI]
+    k0 = soil[I_K0]
+    a_u = soil[I_AU]
+    # z_u ** n memo: keyed by the value of z_u, so a hit returns the power bit for bit; written
+    # only when committing (dt = 0 leaves lpar unchanged), emptied when the exponent changes
+    memo_ok = lpar[P_MEMO_N] == n_exp
+    if bekker and commit and not memo_ok:
+        for m in range(MEMO_SIZE * MEMO_SIZE):
+            lpar[P_MEMO + 2 * m] = np.nan
+        lpar[P_MEMO_N] = n_exp
+        memo_ok = True
+    mmask = MEMO_SIZE - 1
+    tj_min = j_min // tile
+    lj_min = j_min - tj_min * tile
     for ii in range(n_i):
         i = i_min + ii
-        x = x0 + i * s
-        ti = i // tile
-        li = i - ti * tile
+        t_i = i // tile
+        li = i - t_i * tile
+        in_prev_i = have_prev and pb0 <= i <= pb1
+        mrow = P_MEMO + 2 * MEMO_SIZE * (i & mmask)
+        xi = x0 + i * s
+        tj = tj_min
+        lj = lj_min - 1
         for jj in range(n_j):
             j = j_min + jj
+            lj += 1
+            if lj == tile:
+                lj = 0
+                tj += 1
             idx = ii * n_j + jj
-            tj = j // tile
-            lj = j - tj * tile
-            slot = t_directory[ti, tj]
-            c = wsum[idx]
+            slot = t_directory[t_i, tj]
+            c = nw[idx, W_SUM]
             if c <= 0.0:
-                if have_prev and slot >= 0 and pb0 <= i <= pb1 and pb2 <= j <= pb3 \
-                        and t_p[slot, li, lj] > 0.0:
+                if in_prev_i and slot >= 0 and pb2 <= j <= pb3 and t_p[slot, li, lj] > 0.0:
                     t_p[slot, li, lj] = 0.0
                     t_jx[slot, li, lj] = 0.0
                     t_jy[slot, li, lj] = 0.0
                     t_jz[slot, li, lj] = 0.0
-                    t_h[slot, li, lj] = t_z0[slot, li, lj] - soil_laws.plastic_sinkage(
-                        soil, t_zu[slot, li, lj], t_pu[slot, li, lj])
+                    t_h[slot, li, lj] = t_z0[slot, li, lj] - soil_laws.plastic_sinkage_k(
+                        k0, a_u, t_zu[slot, li, lj], t_pu[slot, li, lj])
                 continue
             if slot < 0:
                 status = -2.0
                 continue
-            zbody = zsum[idx] / c
-            zsum[idx] = zbody
+            zbody = nw[idx, W_Z] / c
+            nw[idx, W_Z] = zbody
             if zbody >= t_h[slot, li, lj] and t_p[slot, li, lj] <= 0.0:
                 continue    # above a free (unloaded) surface: nothing to load or release
             z0n = t_z0[slot, li, lj]
-            p, zu, pu, fl, h = node_response(soil, z0n, zbody, t_zu[slot, li, lj],
-                                             t_pu[slot, li, lj], t_flag[slot, li, lj],
-                                             b, r_eq, d_h)
+            zu = t_zu[slot, li, lj]
+            pu = t_pu[slot, li, lj]
+            fl = t_flag[slot, li, lj]
+            if bekker:
+                sink = z0n - zbody
+                p = 0.0
+                if sink > 0.0:
+                    p_y = pu
+                    p_vu = 0.0
+                    if zu > 0.0:
+                        mk = mrow + 2 * (j & mmask)
+                        if memo_ok and lpar[mk] == zu:
+                            zun = lpar[mk + 1]
+                        else:
+                            zun = zu ** n_exp
+                            if commit:
+                                lpar[mk] = zu
+                                lpar[mk + 1] = zun
+                        p_vu = kb * zun
+                        if p_vu < p_y:
+                            p_y = p_vu
+                    k_u = k0 + a_u * zu
+                    if zu > 0.0 and k_u * zu < p_y:
+                        k_u = p_y / zu
+                    if sink < zu:
+                        if k_u > 0.0 and sink > zu - p_y / k_u:
+                            p = p_y - k_u * (zu - sink)
+                    else:
+                        zn = sink ** n_exp
+                        p = kb * zn
+                        if commit:
+                            mk = mrow + 2 * (j & mmask)
+                            lpar[mk] = sink
+                            lpar[mk + 1] = zn
+                        if p_vu > p_y:  # stiffer geometry than when (z_u, p_u) was reached
+                            reload = p_y + k_u * (sink - zu)
+                            scaled = p * (p_y / p_vu)
+                            p = min(p, max(reload, scaled))
+                        zu = sink
+                        pu = p
+                        fl = FLAG_FAILED if fl >= 0.5 else FLAG_INTACT
+                if p > 0.0:
+                    h = zbody
+                else:
+                    p = 0.0
+                    h = z0n - soil_laws.plastic_sinkage_k(k0, a_u, zu, pu)
+            else:
+                p, zu, pu, fl, h = node_response(soil, z0n, zbody, zu, pu, fl, b, r_eq, d_h)
             cov = min(c, 1.0)
             if commit:
                 t_zu[slot, li, lj] = zu
@@ -473,9 +618,11 @@ def soil_tip_contact(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
                 t_jz[slot, li, lj] = 0.0
             if p <= 0.0:
                 continue
-            pn[idx] = p
-            fln[idx] = fl
-            wsum[idx] = max(c, 1.0)       # from here: the normaliser of the tips' shares
+            nw[idx, W_P] = p
+            nw[idx, W_FL] = fl
+            nw[idx, W_X] = xi
+            nw[idx, W_Y] = y0 + j * s
+            nw[idx, W_SUM] = max(c, 1.0)       # from here: the normaliser of the tips' shares
             n_loaded += 1
             area += cov * cell
             fz_grid += p * cov * cell
@@ -488,11 +635,19 @@ def soil_tip_contact(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
             li1 = max(li1, i)
             lj0 = min(lj0, j)
             lj1 = max(lj1, j)
-    # ---- tip shear memory ------------------------------------------------------------------------
-    jt = np.empty(n)
-    jl = np.empty(n)
+    # ---- pass 3: tip shear memory; each tip's shares of the loaded cells: normal stress, damping,
+    # shear; the tips' outputs and the patch extent (the footprints of the tips in contact) --------
+    linear_shear = soil[I_MU_CAP] <= 0.0
+    snow = int(soil[I_SHEAR_LAW]) == SHEAR_SNOW
+    janosi = int(soil[I_SHEAR_LAW]) == SHEAR_JANOSI
+    c_soil = soil[I_C]
+    tan_phi = math.tan(soil[I_PHI])
+    k_shear = soil[I_K_SHEAR]
+    c_ng = soil[I_DAMPING]
     gap_contact = lpar[P_GAP_CONTACT]
+    n_jan = 0
     for a in range(n):
+        # tip shear memory (every tip)
         r = rows[a]
         if tips[a, sk.T_GAP] < gap_contact:
             if state[r, S_HAVE] > 0.0:
@@ -505,119 +660,81 @@ def soil_tip_contact(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
                 dz = tips[a, 5] * dt
             vt = (dx * tips[a, sk.T_ET] + dy * tips[a, sk.T_ET + 1] + dz * tips[a, sk.T_ET + 2])
             vl = (dx * tips[a, sk.T_EY] + dy * tips[a, sk.T_EY + 1] + dz * tips[a, sk.T_EY + 2])
-            jt[a] = state[r, S_JT] + vt
-            jl[a] = state[r, S_JL] + vl
+            ja = state[r, S_JT] + vt
+            jb = state[r, S_JL] + vl
         else:
-            jt[a] = 0.0
-            jl[a] = 0.0
+            ja = 0.0
+            jb = 0.0
+        tw[a, C_JT] = ja
+        tw[a, C_JL] = jb
         if commit:
-            state[r, S_JT] = jt[a]
-            state[r, S_JL] = jl[a]
+            state[r, S_JT] = ja
+            state[r, S_JL] = jb
             state[r, S_PX] = tips[a, 0]
             state[r, S_PX + 1] = tips[a, 1]
             state[r, S_PX + 2] = tips[a, 2]
             state[r, S_HAVE] = 1.0
-    # ---- pass 3: each tip's shares of the loaded cells: normal stress, damping, shear -----------
-    linear_shear = soil[I_MU_CAP] <= 0.0
-    snow = int(soil[I_SHEAR_LAW]) == SHEAR_SNOW
-    for a in range(n):
-        if box[a, 1] < box[a, 0]:
+        # shares
+        if ti[a, 1] < ti[a, 0]:
             continue
-        etx = tips[a, sk.T_ET]
-        ety = tips[a, sk.T_ET + 1]
-        etz = tips[a, sk.T_ET + 2]
-        eyx = tips[a, sk.T_EY]
-        eyy = tips[a, sk.T_EY + 1]
-        eyz = tips[a, sk.T_EY + 2]
-        erx = tips[a, sk.T_ER]
-        ery = tips[a, sk.T_ER + 1]
-        erz = tips[a, sk.T_ER + 2]
-        inv_det = 1.0 / (etx * eyy - ety * eyx)
-        inv_cos = 1.0 / max(-erz, COS_MIN)
-        hu = half[a, 0]
-        hv = half[a, 1]
-        damp = soil_laws.damping_stress(soil, -tips[a, 5])
-        ja = jt[a]
-        jb = jl[a]
+        inv_cos = 1.0 / max(-tips[a, sk.T_ER + 2], COS_MIN)
+        inv_area = 1.0 / (4.0 * tw[a, C_HU] * tw[a, C_HV])
         jm = math.sqrt(ja * ja + jb * jb)
-        px = tips[a, 0]
-        py = tips[a, 1]
-        e0 = ext[a, 0]
-        e1 = ext[a, 1]
-        e2 = ext[a, 2]
-        e3 = ext[a, 3]
-        inv_area = 1.0 / (4.0 * hu * hv)
-        s_fn = 0.0          # sum p dA  (intact nodes; + failed ones below)
-        s_da = 0.0          # sum dA
-        s_fnf = 0.0         # sum p dA over nodes whose law branch failed (snow shear)
+        s_fn = 0.0
+        s_da = 0.0
+        s_fnf = 0.0
         s_daf = 0.0
-        s_tau = 0.0         # sum tau dA, when tau is computed per share
+        s_tau = 0.0
         s_w = 0.0
         s_x = 0.0
         s_y = 0.0
         s_z = 0.0
         cnt = 0.0
-        for i in range(box[a, 0], box[a, 1] + 1):
-            x = x0 + i * s
-            dx = x - px
-            base = (i - i_min) * n_j - j_min
-            for j in range(box[a, 2], box[a, 3] + 1):
-                idx = base + j
-                p = pn[idx]
-                if p <= 0.0:
-                    continue
-                y = y0 + j * s
-                dy = y - py
-                u = (dx * eyy - dy * eyx) * inv_det
-                v = (etx * dy - ety * dx) * inv_det
-                w = _overlap(u - hu, u + hu, e0, e1) * _overlap(v - hv, v + hv, e2, e3) * inv_area
-                if w <= 0.0:
-                    continue
-                w /= wsum[idx]
-                d_area = w * cell * inv_cos
-                fnm = p * d_area
-                s_w += w
-                s_x += fnm * x
-                s_y += fnm * y
-                s_z += fnm * zsum[idx]
-                cnt += 1.0
-                if snow and fln[idx] >= 0.5:
-                    s_fnf += fnm
-                    s_daf += d_area
-                else:
-                    s_fn += fnm
-                    s_da += d_area
-                if not linear_shear and jm > 1e-12:
-                    s_tau += soil_laws.shear_stress(soil, p, jm, fln[idx]) * d_area
+        for k in range(ti[a, 4], ti[a + 1, 4]):
+            idx = pidx[k]
+            p = nw[idx, W_P]
+            if p <= 0.0:
+                continue
+            w = povl[k] * inv_area
+            if w <= 0.0:
+                continue
+            w /= nw[idx, W_SUM]
+            d_area = w * cell * inv_cos
+            fnm = p * d_area
+            s_w += w
+            s_x += fnm * nw[idx, W_X]
+            s_y += fnm * nw[idx, W_Y]
+            s_z += fnm * nw[idx, W_Z]
+            cnt += 1.0
+            if snow and nw[idx, W_FL] >= 0.5:
+                s_fnf += fnm
+                s_daf += d_area
+            else:
+                s_fn += fnm
+                s_da += d_area
+            if not linear_shear and jm > 1e-12:
+                s_tau += soil_laws.shear_stress(soil, p, jm, nw[idx, W_FL]) * d_area
         if cnt == 0.0:
             continue
-        # shear: at fixed j, tau(p) is affine in p while the strength c + p tan(phi) is not
-        # capped, so its integral over the tip is tau(mean p) sum(dA): one law call per tip
-        if jm > 1e-12:
-            if linear_shear:
-                s_tau = 0.0
-                if s_da > 0.0:
-                    s_tau = soil_laws.shear_stress(soil, s_fn / s_da, jm, 0.0) * s_da
-                if s_daf > 0.0:
-                    s_tau += soil_laws.shear_stress(soil, s_fnf / s_daf, jm, 1.0) * s_daf
-            f1 = -s_tau * ja / jm
-            f2 = -s_tau * jb / jm
-        else:
-            f1 = 0.0
-            f2 = 0.0
-        fn_all = s_fn + s_fnf
-        out[a, 0] = -fn_all * erx + f1 * etx + f2 * eyx
-        out[a, 1] = -fn_all * ery + f1 * ety + f2 * eyy
-        out[a, 2] = damp * s_w * cell - fn_all * erz + f1 * etz + f2 * eyz
-        out[a, sk.O_SHEAR1] = f1
-        out[a, sk.O_SHEAR2] = f2
-        out[a, sk.O_NORMAL] = fn_all
+        out[a, sk.O_NORMAL] = s_fn + s_fnf
         out[a, sk.O_PRESSURE] = s_da + s_daf
         out[a, sk.O_POINT] = s_x
         out[a, sk.O_POINT + 1] = s_y
         out[a, sk.O_POINT + 2] = s_z
         out[a, sk.O_CONTACT] = cnt
-    # ---- patch extent: the footprints of the tips in contact, across and along the heading ------
+        tw[a, C_FN] = s_fn
+        tw[a, C_DA] = s_da
+        tw[a, C_FNF] = s_fnf
+        tw[a, C_DAF] = s_daf
+        tw[a, C_SW] = s_w
+        tw[a, C_JM] = jm
+        tw[a, C_TAU] = s_tau
+        if janosi and linear_shear and jm > 1e-12 and s_da > 0.0:
+            ti[n_jan, 5] = a
+            n_jan += 1
+    for q in range(n_jan):      # the libm calls in a loop of their own: they overlap
+        a = ti[q, 5]
+        tw[a, C_EXPM1] = math.expm1(-tw[a, C_JM] / k_shear)
     lat_lo = np.inf
     lat_hi = -np.inf
     lon_lo = np.inf
@@ -625,11 +742,53 @@ def soil_tip_contact(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
     for a in range(n):
         if out[a, sk.O_CONTACT] <= 0.0:
             continue
+        s_fn = tw[a, C_FN]
+        s_da = tw[a, C_DA]
+        s_fnf = tw[a, C_FNF]
+        s_daf = tw[a, C_DAF]
+        jm = tw[a, C_JM]
+        s_tau = tw[a, C_TAU]
+        # shear: at fixed j, tau(p) is affine in p while the strength c + p tan(phi) is not
+        # capped, so its integral over the tip is tau(mean p) sum(dA): one law call per tip
+        if jm > 1e-12:
+            if linear_shear:
+                s_tau = 0.0
+                if s_da > 0.0:
+                    if janosi:      # soil_laws.shear_stress with this call's tan(phi)
+                        s_tau = -(c_soil + max(s_fn / s_da, 0.0) * tan_phi) * tw[a, C_EXPM1] \
+                            * s_da
+                    else:
+                        s_tau = soil_laws.shear_stress(soil, s_fn / s_da, jm, 0.0) * s_da
+                if s_daf > 0.0:
+                    s_tau += soil_laws.shear_stress(soil, s_fnf / s_daf, jm, 1.0) * s_daf
+            f1 = -s_tau * tw[a, C_JT] / jm
+            f2 = -s_tau * tw[a, C_JL] / jm
+        else:
+            f1 = 0.0
+            f2 = 0.0
+        fn_all = s_fn + s_fnf
+        v_down = -tips[a, 5]
+        damp = c_ng * v_down if v_down > 0.0 else 0.0     # soil_laws.damping_stress, SPEC (160)
+        out[a, 0] = -fn_all * tips[a, sk.T_ER] + f1 * tips[a, sk.T_ET] + f2 * tips[a, sk.T_EY]
+        out[a, 1] = -fn_all * tips[a, sk.T_ER + 1] + f1 * tips[a, sk.T_ET + 1] \
+            + f2 * tips[a, sk.T_EY + 1]
+        out[a, 2] = damp * tw[a, C_SW] * cell - fn_all * tips[a, sk.T_ER + 2] \
+            + f1 * tips[a, sk.T_ET + 2] + f2 * tips[a, sk.T_EY + 2]
+        da = s_da + s_daf
+        tw[a, C_AREA] = da
+        out[a, sk.O_PRESSURE] = fn_all / da
+        out[a, sk.O_SHEAR1] = f1 / da
+        out[a, sk.O_SHEAR2] = f2 / da
+        out[a, sk.O_POINT] /= fn_all
+        out[a, sk.O_POINT + 1] /= fn_all
+        out[a, sk.O_POINT + 2] /= fn_all
+        out[a, sk.O_CONTACT] = 1.0
+        out[a, sk.O_GNORMAL] = tips[a, sk.T_GNORMAL]
+        out[a, sk.O_GNORMAL + 1] = tips[a, sk.T_GNORMAL + 1]
+        out[a, sk.O_GNORMAL + 2] = tips[a, sk.T_GNORMAL + 2]
         for c in range(4):
-            u = ext[a, 0] if c < 2 else ext[a, 1]
-            v = ext[a, 2] if c % 2 == 0 else ext[a, 3]
-            xc = tips[a, 0] + u * tips[a, sk.T_ET] + v * tips[a, sk.T_EY]
-            yc = tips[a, 1] + u * tips[a, sk.T_ET + 1] + v * tips[a, sk.T_EY + 1]
+            xc = tw[a, C_XC + c]
+            yc = tw[a, C_YC + c]
             lat = xc * ayx + yc * ayy
             lon = xc * hdx + yc * hdy
             lat_lo = min(lat_lo, lat)
@@ -653,10 +812,10 @@ def soil_tip_contact(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
             xf = 0.0
             yf = 0.0
             for idx in range(n_u):
-                if pn[idx] <= 0.0:
+                if nw[idx, W_P] <= 0.0:
                     continue
-                xq = x0 + (i_min + idx // n_j) * s
-                yq = y0 + (j_min + idx % n_j) * s
+                xq = nw[idx, W_X]
+                yq = nw[idx, W_Y]
                 d = xq * ux + yq * uy
                 if d > front:
                     front = d
@@ -664,11 +823,11 @@ def soil_tip_contact(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
                     yf = yq
             ia = min(max(int(round((xf + s * ux - x0) / s)), 0), nx - 1)
             ja_ = min(max(int(round((yf + s * uy - y0) / s)), 0), ny - 1)
-            ti = ia // tile
+            t_i = ia // tile
             tj = ja_ // tile
-            slot = t_directory[ti, tj]
+            slot = t_directory[t_i, tj]
             if slot >= 0:
-                surface = t_h[slot, ia - ti * tile, ja_ - tj * tile]
+                surface = t_h[slot, ia - t_i * tile, ja_ - tj * tile]
             else:
                 surface = z_low + sink_max
             depth = surface - z_low
@@ -677,23 +836,7 @@ def soil_tip_contact(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
                 f_bd = width * soil_laws.bulldozing_force_per_width(soil, depth) * reg
                 f_lon = -f_bd * (ux * hdx + uy * hdy)
                 f_lat = -f_bd * (ux * ayx + uy * ayy)
-                _spread_bulldozing(tips, side, out, n, f_lon, f_lat, hdx, hdy, ayx, ayy)
-    # ---- per-tip outputs ---------------------------------------------------------------------
-    for a in range(n):
-        if out[a, sk.O_CONTACT] <= 0.0:
-            continue
-        da = out[a, sk.O_PRESSURE]
-        fn = out[a, sk.O_NORMAL]
-        out[a, sk.O_PRESSURE] = fn / da
-        out[a, sk.O_SHEAR1] /= da
-        out[a, sk.O_SHEAR2] /= da
-        out[a, sk.O_POINT] /= fn
-        out[a, sk.O_POINT + 1] /= fn
-        out[a, sk.O_POINT + 2] /= fn
-        out[a, sk.O_CONTACT] = 1.0
-        out[a, sk.O_GNORMAL] = tips[a, sk.T_GNORMAL]
-        out[a, sk.O_GNORMAL + 1] = tips[a, sk.T_GNORMAL + 1]
-        out[a, sk.O_GNORMAL + 2] = tips[a, sk.T_GNORMAL + 2]
+                _spread_bulldozing(tips, tw, out, n, f_lon, f_lat, hdx, hdy, ayx, ayy)
     if not commit:
         return
     # ---- law memory and diagnostics ------------------------------------------------------------

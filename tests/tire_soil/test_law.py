@@ -283,10 +283,56 @@ def test_kernel_matches_numpy_reference_on_a_rolling_patch(seed):
         np.testing.assert_allclose(out_k, out_r, rtol=1e-9, atol=1e-9)
     assert out_k[:, 2].sum() > 100.0 and abs(out_k[:, 0].sum()) > 10.0
     np.testing.assert_allclose(states[0], states[1], rtol=1e-9, atol=1e-15)
-    np.testing.assert_allclose(lps[0], lps[1], rtol=1e-9, atol=1e-12)
+    # the law's memory and diagnostics; the kernel's z_u ** n memo after them is a cache
+    np.testing.assert_allclose(lps[0][:sc.P_MEMO_N], lps[1][:sc.P_MEMO_N], rtol=1e-9, atol=1e-12)
     for a, b in zip(grids[0].arrays()[1:10], grids[1].arrays()[1:10]):
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
 
+
+
+def test_power_memo_is_a_pure_cache():
+    """The kernel's ``z_u ** n`` memo only saves work: the rolling patch of the reference test,
+    four committed calls sinking and moving on, with the memo emptied before every call gives
+    the same forces, tip states, grid and law memory bit for bit as with the memo kept (whose
+    hits are exercised from the second call on); a soil with another exponent on the same lpar
+    empties the memo instead of using its values (same results as a fresh lpar)."""
+    tips, rows, n_rows, lp_args, radius, width = _rolling_patch(0)
+    runs = []
+    for cold in (False, True):
+        grid = _terrain(0.007, x0=-0.5)
+        lp = pack_footprint(2 * math.pi * radius / 96, width / 6, width, soil=SAND, **lp_args)
+        state = np.zeros((n_rows, sc.N_STATE))
+        outs = []
+        for step in range(4):
+            tp = tips.copy()
+            tp[:, 0] += 0.003 * step
+            tp[:, 2] -= 0.001 * step
+            if cold:
+                lp[sc.P_MEMO_N] = np.nan
+            outs.append(call_law(grid, tp, rows, state, lp, DT))
+        runs.append((outs, state, lp[:sc.P_MEMO_N].copy(), [a.copy() for a in grid.arrays()[1:10]],
+                     lp))
+    (o0, s0, l0, g0, warm), (o1, s1, l1, g1, _) = runs
+    keys = warm[sc.P_MEMO:sc.P_MEMO + 2 * sc.MEMO_SIZE ** 2:2]
+    assert np.count_nonzero(~np.isnan(keys)) > 50      # the memo holds values
+    for a, b in zip(o0 + [s0, l0] + g0, o1 + [s1, l1] + g1):
+        np.testing.assert_array_equal(a, b)
+    # the warm memo on a grid whose z_u differ from its keys, and on a soil with another
+    # exponent: the same results as a fresh lpar (no stale value used)
+    for soil, zu_scale in ((SAND, 1.01), (SAND.replace(n=0.7), 1.0)):
+        res = []
+        for lp in (warm.copy(), pack_footprint(2 * math.pi * radius / 96, width / 6, width,
+                                               soil=soil, **lp_args)):
+            lp[sc.P_SOIL:sc.P_SOIL + len(soil.packed())] = soil.packed()
+            lp[sc.P_B:sc.P_DH + 1] = l0[sc.P_B:sc.P_DH + 1]
+            lp[sc.P_BOX:sc.P_BOX + 4] = l0[sc.P_BOX:sc.P_BOX + 4]
+            grid = _terrain(0.007, soil=soil, x0=-0.5)
+            for a, b in zip(grid.arrays()[1:10], g0):
+                a[...] = b
+            grid.arrays().zu[...] *= zu_scale
+            res.append(call_law(grid, tips.copy(), rows, s0.copy(), lp, DT))
+        assert np.abs(res[1][:, 2]).sum() > 100.0
+        np.testing.assert_array_equal(res[0], res[1])
 
 def call_gap(terrain, tips):
     """Gap and ground normal of the tips on the grid (what the structure hands the law)."""
