@@ -15,8 +15,9 @@ Shares of the fast path's step (they add up to 1):
   times the rig's contact nodes), once whole and once cut short at each ``# -- stage:`` marker of
   :func:`hsstm_mj.wheel.rigid_numba.rigid_wheel_step` (geometry = node search and cylinder
   intersection; soil law and grid update = ``z^n`` and the multi-pass pressure law with the node's
-  history and the node-state writes; shear and wrench = radial normal, shear displacement, shear
-  law, damping, force and moment sums, and releasing the nodes the wheel left);
+  history and the node-state writes; shear and wrench = the loaded nodes' rows and patch
+  extremes, radial normal, shear bins, shear law, damping, force and moment sums, and releasing
+  the nodes the wheel left);
 - ``share_rest``: wheel state, tire-output frames, COM wrench, controllers, logging and the Python
   glue (tile allocation), i.e. the remainder.
 """
