@@ -22,6 +22,7 @@ from hsstm_mj.tire.structure import (TireLayout, build_layout, lateral_factor, s
 
 _STATE_KEYS = ("x", "v", "f", "nrm", "wrench0", "tip_state", "cand", "prev_cand")
 _NO_GROUND = GroundShape.flat(-1.0e6)
+_UP = np.array([0.0, 0.0, 1.0])
 
 
 class HsstmTire(TireModel):
@@ -165,24 +166,29 @@ class HsstmTire(TireModel):
     def step(self, wheel: WheelState, terrain, dt: float) -> TireOutput:
         """Advance one MuJoCo step and return the spindle wrench and contact channels."""
         s = self.advance(wheel, terrain, dt)
-        force = s[sk.S_FX:sk.S_FX + 3].copy()
-        moment = s[sk.S_MX:sk.S_MX + 3].copy()
-        area = float(s[sk.S_AREA])
-        c_end = self.rim_end[0]
+        centre, normal, self.effective_radius_m = self._contact_frame(s, self.rim_end[0])
+        sinkage, extra = self._channels(s)
+        return make_output(s[sk.S_FX:sk.S_FX + 3].copy(), s[sk.S_MX:sk.S_MX + 3].copy(), centre,
+                           normal, wheel, self.effective_radius_m, sinkage, float(s[sk.S_AREA]),
+                           extra=extra)
+
+    def _contact_frame(self, s: np.ndarray, c_end: np.ndarray):
+        """Contact centre, ground normal and effective rolling radius of the output of the step
+        with summary ``s`` (rim centre ``c_end`` at its end): the force-weighted patch centroid and
+        mean ground normal, ``R_e = R_0 - (R_0 - R_loaded) / 3``; without contact the point under
+        the rim centre, ``z`` up and ``R_0``."""
+        r0 = self.params.unloaded_radius
         if s[sk.S_NSUM] > 0.0:
             centre = s[sk.S_CX:sk.S_CX + 3].copy()
             normal = s[sk.S_NX:sk.S_NX + 3].copy()
             loaded = float((c_end - centre) @ normal)
-            self.effective_radius_m = self.params.unloaded_radius - \
-                (self.params.unloaded_radius - loaded) / 3.0
-        else:
-            normal = np.array([0.0, 0.0, 1.0])
-            centre = c_end - self.params.unloaded_radius * normal
-            self.effective_radius_m = self.params.unloaded_radius
-        extra = {"Fz_contact": float(s[sk.S_CFZ]), "contact_tips": float(s[sk.S_NTIPS]),
-                 "max_penetration": float(s[sk.S_MAXPEN]), "substeps": float(s[sk.S_NSUB])}
-        return make_output(force, moment, centre, normal, wheel, self.effective_radius_m, 0.0, area,
-                           extra=extra)
+            return centre, normal, r0 - (r0 - loaded) / 3.0
+        return c_end - r0 * _UP, _UP.copy(), r0
+
+    def _channels(self, s: np.ndarray) -> tuple[float, dict]:
+        """Sinkage [m] and the model's extra channels of the step with summary ``s``."""
+        return 0.0, {"Fz_contact": float(s[sk.S_CFZ]), "contact_tips": float(s[sk.S_NTIPS]),
+                     "max_penetration": float(s[sk.S_MAXPEN]), "substeps": float(s[sk.S_NSUB])}
 
     # ------------------------------------------------------------------ diagnostics
     def contact_field(self) -> ContactField:

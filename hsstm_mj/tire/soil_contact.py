@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from hsstm_mj.coupling.interface import TireOutput, WheelState, make_output
+from hsstm_mj.coupling.interface import WheelState
 from hsstm_mj.errors import InputError, SimulationBlowUp
 from hsstm_mj.soil.layout import N_PARAMS
 from hsstm_mj.tire import soil_contact_numba as sc
@@ -193,25 +193,24 @@ class SoilTire(HsstmTire):
                                    f"{np.round(wheel.position, 3).tolist()})")
         return s
 
-    def step(self, wheel: WheelState, terrain, dt: float) -> TireOutput:
-        out = super().step(wheel, terrain, dt)
-        lp = self.lpar
-        # W-axis and loaded radius on the level ground the grid starts from, as the rigid wheel on
-        # soil: the force-weighted normal of the loaded tips leans with the front of a deep rut
-        # (10 deg on soft LETE sand at 60 mm of sinkage), which would tilt x_W into the load
-        r0 = self.params.unloaded_radius
-        if out.in_contact and self.summary[sk.S_NSUM] > 0.0:
-            c_end = np.asarray(wheel.position) + np.asarray(wheel.velocity) * dt
-            self.effective_radius_m = r0 - (r0 - float(c_end[2] - out.contact_centre[2])) / 3.0
-        out = make_output(out.force_world, out.moment_world, out.contact_centre, _UP, wheel,
-                          self.effective_radius_m, float(lp[sc.D_SINK]), out.patch_area_m2,
-                          extra=out.extra)
-        out.extra.update(self.patch())
+    def _contact_frame(self, s: np.ndarray, c_end: np.ndarray):
+        """As the rigid wheel on soil: W-axis and loaded radius on the level ground the grid
+        starts from. The force-weighted normal of the loaded tips leans with the front of a deep
+        rut (10 deg on soft LETE sand at 60 mm of sinkage), which would tilt x_W into the load."""
+        centre, _, r_e = super()._contact_frame(s, c_end)
+        if s[sk.S_NSUM] > 0.0:
+            r0 = self.params.unloaded_radius
+            r_e = r0 - (r0 - float(c_end[2] - centre[2])) / 3.0
+        return centre, _UP.copy(), r_e
+
+    def _channels(self, s: np.ndarray) -> tuple[float, dict]:
+        _, extra = super()._channels(s)
+        extra.update(self.patch())
         n = int(np.count_nonzero(self.cand)) * self.layout.n_tip
         o = self._out[:n]
         on = o[:, sk.O_CONTACT] > 0.0
-        out.extra["pressure_max"] = float(o[on, sk.O_PRESSURE].max()) if on.any() else 0.0
-        return out
+        extra["pressure_max"] = float(o[on, sk.O_PRESSURE].max()) if on.any() else 0.0
+        return float(self.lpar[sc.D_SINK]), extra
 
     def patch(self) -> dict[str, float]:
         """Soil channels of the last committed substep (see the class docstring)."""
