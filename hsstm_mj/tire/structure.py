@@ -207,17 +207,10 @@ def explicit_stiffness_bound(layout: TireLayout, contact_law) -> tuple[float, fl
     return float(sum(parts.values())), float(damp), parts
 
 
-def explicit_omega_max(layout: TireLayout, n_iter: int = 200,
-                       contact: tuple[float, float] | None = None) -> float:
-    """Largest angular frequency [rad/s] of the explicit structural part, by power iteration.
-
-    The explicit forces (no contact, circumferential springs and lateral bending implicit) are
-    linearised about the inflated reference shape
-    (:func:`hsstm_mj.tire.structure_numba.force_jacobian`)
-    and the dominant eigenvalue of ``K / m`` is iterated. ``contact = (k_normal, k_tangential)``
-    [N/m per mass] adds the tread contact of every mass at once, ground normal along the mass's
-    radial direction (flat ground under each mass): ``k_n e_r e_r^T + k_t (I - e_r e_r^T)``.
-    """
+def _explicit_stiffness_matrix(layout: TireLayout) -> np.ndarray:
+    """``K = -dF/dx`` (3N x 3N) of the explicit forces (no contact, circumferential springs and
+    lateral bending implicit) about the inflated reference shape
+    (:func:`hsstm_mj.tire.structure_numba.force_jacobian`)."""
     from hsstm_mj.tire.contact_numba import get_contact_law
     from hsstm_mj.tire.ground_shapes import GroundShape, resolve_ground
     law = get_contact_law("rigid_bristle_coulomb")
@@ -233,21 +226,48 @@ def explicit_omega_max(layout: TireLayout, n_iter: int = 200,
                       law.pack(layout.params), gcode, gpar, tarr, np.zeros((nt, sk.N_TIPCOL)),
                       np.zeros(nt, dtype=np.int64), np.zeros(nt, dtype=np.int64),
                       np.zeros((nt, sk.N_OUTCOL)), 1e-7, K, C)
-    if contact is not None:
-        k_n, k_t = contact
-        seg = np.arange(n) // layout.n_elm
-        e_r = np.stack([layout.sth[seg], np.zeros(n), layout.cth[seg]], axis=1)
-        blocks = k_t * np.eye(3)[None] + (k_n - k_t) * e_r[:, :, None] * e_r[:, None, :]
-        for k in range(n):
-            K[3 * k:3 * k + 3, 3 * k:3 * k + 3] += blocks[k]
-    A = K / layout.mass
-    vec = np.random.default_rng(0).normal(size=3 * n)
+    return K
+
+
+def _with_flat_contact(K: np.ndarray, layout: TireLayout, k_n: float, k_t: float) -> np.ndarray:
+    """``K`` plus the tread contact of every mass, ground normal along the mass's radius:
+    ``k_n e_r e_r^T + k_t (I - e_r e_r^T)`` per mass [N/m]."""
+    n = layout.n_mass
+    seg = np.arange(n) // layout.n_elm
+    e_r = np.stack([layout.sth[seg], np.zeros(n), layout.cth[seg]], axis=1)
+    blocks = k_t * np.eye(3)[None] + (k_n - k_t) * e_r[:, :, None] * e_r[:, None, :]
+    out = K.copy()
+    for k in range(n):
+        out[3 * k:3 * k + 3, 3 * k:3 * k + 3] += blocks[k]
+    return out
+
+
+def _power_omega(K: np.ndarray, mass: float, n_iter: int) -> float:
+    """``sqrt`` of the dominant eigenvalue of ``K / m`` by power iteration [rad/s]."""
+    A = K / mass
+    vec = np.random.default_rng(0).normal(size=K.shape[0])
     lam = 0.0
     for _ in range(n_iter):
         vec = A @ vec
         lam = float(np.linalg.norm(vec))
         vec /= lam
     return math.sqrt(lam)
+
+
+def explicit_omega_max(layout: TireLayout, n_iter: int = 200,
+                       contact: tuple[float, float] | None = None) -> float:
+    """Largest angular frequency [rad/s] of the explicit structural part, by power iteration.
+
+    The explicit forces (no contact, circumferential springs and lateral bending implicit) are
+    linearised about the inflated reference shape and the dominant eigenvalue of ``K / m`` is
+    iterated. ``contact = (k_normal, k_tangential)`` [N/m per mass] adds the tread contact of
+    every mass at once, ground normal along the mass's radial direction (flat ground under each
+    mass): ``k_n e_r e_r^T + k_t (I - e_r e_r^T)``.
+    """
+    K = _explicit_stiffness_matrix(layout)
+    if contact is not None:
+        K = _with_flat_contact(K, layout, *contact)
+    return _power_omega(K, layout.mass, n_iter)
 
 
 #: the substep stays below this fraction of the stability limit for a ground normal in ANY
@@ -281,14 +301,16 @@ def stable_substep(layout: TireLayout, contact_law) -> float:
     _, c, parts = explicit_stiffness_bound(layout, contact_law)
     m = layout.mass
     p = layout.params
-    w_s = explicit_omega_max(layout)
+    K = _explicit_stiffness_matrix(layout)
+    w_s = _power_omega(K, m, 200)
     h_any = _verlet_limit(math.sqrt(w_s ** 2 + parts["tread contact"] / m), c, m)
     if contact_law.split_stiffness is None:
         h = p.safety * h_any
     else:
         k_n, k_t = contact_law.split_stiffness(p, layout.LF[sk.F_TIPAREA])
-        w_flat = explicit_omega_max(layout, contact=(layout.n_tip * k_n, layout.n_tip * k_t))
-        h = min(p.safety * _verlet_limit(w_flat, c, m), ANY_ORIENTATION_MARGIN * h_any)
+        K = _with_flat_contact(K, layout, layout.n_tip * k_n, layout.n_tip * k_t)
+        h = min(p.safety * _verlet_limit(_power_omega(K, m, 200), c, m),
+                ANY_ORIENTATION_MARGIN * h_any)
     return min(h, p.max_substep)
 
 
