@@ -142,6 +142,40 @@ def plastic_sinkage_k(k_0, a_u, z_u, p_u):
     return max(0.0, z_u - p_u / k_u)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def bekker_multipass(sink, z_u, p_u, flag, kb, k_0, a_u, z_u_n, sink_n):
+    """:func:`normal_pressure` of the Bekker law (SPEC (12)/(157)/(158)) from scalars, for the
+    contact kernels that hoist the soil's constants and memoise the powers.
+
+    ``kb = k_c / b + k_phi``; ``z_u_n = z_u ** n`` (read when ``z_u > 0``) and ``sink_n = sink ** n``
+    (read when ``sink >= z_u``: the caller computes it only then); ``sink > 0``. The operations are
+    those of :func:`normal_pressure` in the same order, so the pressure is the same bit for bit.
+    Returns ``(p, z_u, p_u, flag, loaded)``: ``loaded`` when the node moved on along its virgin
+    curve (the new state is ``(sink, p)``); otherwise the state is returned unchanged.
+    """
+    p = 0.0
+    p_y = p_u
+    p_vu = 0.0
+    if z_u > 0.0:
+        p_vu = kb * z_u_n
+        if p_vu < p_y:
+            p_y = p_vu
+    k_u = k_0 + a_u * z_u
+    if z_u > 0.0 and k_u * z_u < p_y:
+        k_u = p_y / z_u
+    if sink < z_u:
+        if k_u > 0.0 and sink > z_u - p_y / k_u:
+            p = p_y - k_u * (z_u - sink)
+        return p, z_u, p_u, flag, False
+    p = kb * sink_n
+    if p_vu > p_y:  # stiffer geometry than when (z_u, p_u) was reached
+        p = min(p, max(p_y + k_u * (sink - z_u), p * (p_y / p_vu)))
+    f_new = FLAG_FAILED if flag >= 0.5 else FLAG_INTACT
+    if f_new != flag:
+        p = kb * sink_n
+    return p, sink, p, f_new, True
+
+
 @njit(cache=True, error_model="numpy")
 def virgin_pressure(soil, z, b, r_eq, d_h, flag):
     """Pressure on the virgin loading curve at sinkage ``z``; returns ``(p, flag_new)``.

@@ -69,7 +69,7 @@ from numba import njit
 
 from hsstm_mj.soil import laws_numba as soil_laws
 from hsstm_mj.soil.layout import (
-    FLAG_FAILED, FLAG_INTACT, I_AU, I_C, I_DAMPING, I_K0, I_K_SHEAR, I_KC, I_KPHI, I_MU_CAP, I_N,
+    I_AU, I_C, I_DAMPING, I_K0, I_K_SHEAR, I_KC, I_KPHI, I_MU_CAP, I_N,
     I_NORMAL_LAW, I_PHI, I_SHEAR_LAW, N_PARAMS, NORMAL_BEKKER, SHEAR_JANOSI, SHEAR_SNOW,
 )
 from hsstm_mj.terrain.grid_numba import G_NX, G_NY, G_SPACING, G_TILE, G_X0, G_Y0, node_response
@@ -565,10 +565,9 @@ def soil_tip_contact(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
                 sink = z0n - zbody
                 p = 0.0
                 if sink > 0.0:
-                    p_y = pu
-                    p_vu = 0.0
+                    mk = mrow + 2 * (j & mmask)
+                    zun = 0.0
                     if zu > 0.0:
-                        mk = mrow + 2 * (j & mmask)
                         if memo_ok and lpar[mk] == zu:
                             zun = lpar[mk + 1]
                         else:
@@ -576,29 +575,12 @@ def soil_tip_contact(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
                             if commit:
                                 lpar[mk] = zu
                                 lpar[mk + 1] = zun
-                        p_vu = kb * zun
-                        if p_vu < p_y:
-                            p_y = p_vu
-                    k_u = k0 + a_u * zu
-                    if zu > 0.0 and k_u * zu < p_y:
-                        k_u = p_y / zu
-                    if sink < zu:
-                        if k_u > 0.0 and sink > zu - p_y / k_u:
-                            p = p_y - k_u * (zu - sink)
-                    else:
-                        zn = sink ** n_exp
-                        p = kb * zn
-                        if commit:
-                            mk = mrow + 2 * (j & mmask)
-                            lpar[mk] = sink
-                            lpar[mk + 1] = zn
-                        if p_vu > p_y:  # stiffer geometry than when (z_u, p_u) was reached
-                            reload = p_y + k_u * (sink - zu)
-                            scaled = p * (p_y / p_vu)
-                            p = min(p, max(reload, scaled))
-                        zu = sink
-                        pu = p
-                        fl = FLAG_FAILED if fl >= 0.5 else FLAG_INTACT
+                    zn = 0.0 if sink < zu else sink ** n_exp
+                    p, zu, pu, fl, loaded = soil_laws.bekker_multipass(sink, zu, pu, fl, kb, k0,
+                                                                       a_u, zun, zn)
+                    if loaded and commit:
+                        lpar[mk] = sink
+                        lpar[mk + 1] = zn
                 if p > 0.0:
                     h = zbody
                 else:

@@ -676,30 +676,11 @@ def rigid_wheel_step(arr, soil, centre, axis, xaxis, vel, omega, radius, width, 
                 if sink > 0.0:
                     mi = iw[K_I, k] & mmask
                     mj = iw[K_J, k] & mmask
-                    p_y = pu
-                    p_vu = 0.0
-                    if zu > 0.0:
-                        p_vu = kb * _memo_pow(memo, mi, mj, zu, n_exp)
-                        if p_vu < p_y:
-                            p_y = p_vu
-                    k_u = k0 + a_u * zu
-                    if zu > 0.0 and k_u * zu < p_y:
-                        k_u = p_y / zu
-                    if sink < zu:
-                        if k_u > 0.0 and sink > zu - p_y / k_u:
-                            p = p_y - k_u * (zu - sink)
-                    else:
-                        zn = fw[R_ZN, k]
-                        p = kb * zn
-                        if p_vu > p_y:
-                            p = min(p, max(p_y + k_u * (sink - zu), p * (p_y / p_vu)))
-                        f_new = 1.0 if flag >= 0.5 else 0.0
-                        if f_new != flag:
-                            p = kb * zn
-                        zu = sink
-                        pu = p
-                        flag = f_new
-                        changed = True
+                    zun = _memo_pow(memo, mi, mj, zu, n_exp) if zu > 0.0 else 0.0
+                    zn = fw[R_ZN, k]     # set by pass 2 where the node loads (sink >= zu)
+                    p, zu, pu, flag, changed = soil_laws.bekker_multipass(sink, zu, pu, flag, kb,
+                                                                          k0, a_u, zun, zn)
+                    if changed:
                         memo[mi, mj, 0] = sink
                         memo[mi, mj, 1] = zn
                 if p > 0.0:
