@@ -40,9 +40,12 @@ from numba.extending import intrinsic
 
 from hsstm_mj.tire.ground_shapes import empty_terrain_arrays, ground_query_points
 
-#: LLVM fast-math flags of the structure kernels: reassociation, contraction (FMA), reciprocals
-#: and approximate functions, but not 'nnan' / 'ninf', so the blow-up checks keep seeing NaN / inf
-FASTMATH = {"reassoc", "contract", "arcp", "nsz", "afn"}
+#: LLVM fast-math flags of the structure kernels: contraction (FMA), reciprocals and approximate
+#: functions. Not 'nnan' / 'ninf' (the blow-up checks must keep seeing NaN / inf) and not
+#: 'reassoc': with it the JIT-compiled code and the code written to numba's cache reassociate
+#: differently (measured: a run right after a fresh compile and one loaded from the cache differed
+#: by 1e-10 relative), which would break bit-identical reruns
+FASTMATH = {"contract", "arcp", "nsz", "afn"}
 
 # ---------------------------------------------------------------------------------------------
 # packed layout vectors

@@ -66,7 +66,9 @@ STRESS_WONG_REECE = 1   # Wong-Reece: peak at theta_m = (c1 + c2 i) theta_1, rea
 
 #: LLVM fast-math flags of :func:`_shear_and_wrench` (not of the IEEE :func:`rigid_wheel_step`):
 #: reassociation, contraction (FMA), reciprocals, no signed zeros, approximate functions; NOT
-#: nnan / ninf, so the NaN / blow-up checks keep working
+#: nnan / ninf, so the NaN / blow-up checks keep working. 'reassoc' vectorises the wrench sums
+#: (16 ns per node); the structure kernels dropped it because their JIT-compiled and cached code
+#: reassociated differently: tests/tire/test_cache_determinism.py checks this kernel too
 FASTMATH = {"reassoc", "contract", "arcp", "nsz", "afn"}
 #: rim-fixed shear bins: circumferential arc and lateral width in grid spacings; the footprint of a
 #: bin in contact (2 s cos(theta) x 2 s) holds a grid node in any heading up to theta = 45 deg, so a
