@@ -133,6 +133,9 @@ def run_scenario(scenario, out_dir: str | Path, overrides: list[str] | None = No
             "sim_time_s": result.sim_time_s,
             "wall_time_s": wall,
             "rtf": wall / result.sim_time_s if result.sim_time_s > 0 else None,
+            "rtf_stepping": (result.stepping_wall_s / result.sim_time_s
+                             if result.stepping_wall_s is not None and result.sim_time_s > 0
+                             else None),
             "versions": package_versions(),
             "plots": sorted(p.name for p in tmp.glob("*.png")),
         }
@@ -160,6 +163,8 @@ def run_scenario(scenario, out_dir: str | Path, overrides: list[str] | None = No
 def print_summary(summary: dict, out_dir: Path) -> None:
     print(f"scenario {summary['scenario']} ({summary['kind']}): {summary['status']}")
     rtf = f"rtf {summary['rtf']:.3f}" if summary["rtf"] is not None else "static analysis"
+    if summary.get("rtf_stepping") is not None:
+        rtf += f"; time stepping alone {summary['rtf_stepping']:.3f}"
     print(f"  simulated {summary['sim_time_s']:.3f} s in {summary['wall_time_s']:.2f} s ({rtf})")
     for k, v in summary["metrics"].items():
         print(f"  {k:32s} {v:.6g}" if isinstance(v, float) else f"  {k:32s} {v}")

@@ -127,6 +127,8 @@ class RunResult:
     channels: dict[str, Channel]
     sim_time_s: float
     extra: dict[str, Any] = field(default_factory=dict)
+    #: wall time of the time stepping alone [s] (no set-up, no plots); None if not measured
+    stepping_wall_s: float | None = None
 
 
 class Scenario(abc.ABC):

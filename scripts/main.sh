@@ -16,7 +16,8 @@ done
 hsstm crossplot runs/validate_ding2011_smooth data/reference/ding2011_smooth_wheel/measured.csv
 python3 - <<'PY'
 import json, pathlib
-print("\n%-24s %-8s %8s %8s  %s" % ("scenario", "status", "sim [s]", "rtf", "headline"))
+print("\n%-24s %-8s %8s %8s %8s  %s" % ("scenario", "status", "sim [s]", "rtf", "rtf_step",
+                                        "headline"))
 keys = ("max_pressure_pa", "final_plastic_sinkage_m", "drawbar_pull_coefficient", "sinkage_m",
         "relaxation_length_m", "motion_resistance_n_pass1", "yaw_rate_gain_1_per_s",
         "understeer_gradient_deg_per_g")
@@ -27,6 +28,8 @@ for d in sorted(pathlib.Path("runs").iterdir()):
     if not head:   # series: the first cases' drawbar pull coefficient and sinkage
         picks = [k for k in m if k.endswith((".drawbar_pull_coefficient", ".sinkage_m"))][:2]
         head = ", ".join(f"{k}={m[k]:.4g}" for k in picks or list(m)[:2])
-    print("%-24s %-8s %8.1f %8.2f  %s" % (d.name, s["status"], s["sim_time_s"], s["rtf"], head))
+    step = s.get("rtf_stepping")
+    print("%-24s %-8s %8.1f %8.2f %8s  %s" % (d.name, s["status"], s["sim_time_s"], s["rtf"],
+                                             "-" if step is None else f"{step:.2f}", head))
 print("\nplots, timeseries.npz, summary.json and report.html are in runs/<scenario>/")
 PY

@@ -12,6 +12,7 @@ through ``xfrc_applied``; the servo reacts it.
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 import mujoco
@@ -185,12 +186,14 @@ class BevameterScenario(Scenario):
 
         self.model, self.data = model, data
         self.hfield_mirrors = [HFieldMirror(model, self.terrain, "terrain", "terrain")]
+        t_wall = time.perf_counter()
         for _ in range(n_steps):
             split_step(model, data, forces)
             if self.observers:
                 self.notify(model, data)
             if not np.all(np.isfinite(data.qpos)):
                 raise SimulationBlowUp(f"bevameter: non-finite plate position at t = {data.time:.4f} s")
+        stepping_wall_s = time.perf_counter() - t_wall
         if self.cfg["scenario"]["plots"]:
             self._write_plots(out_dir, rec)
         mirror_window = self.terrain.sinkage_map(-hx * 1.5, hx * 1.5, -hy * 1.5, hy * 1.5)
@@ -213,7 +216,8 @@ class BevameterScenario(Scenario):
             "plate_area_m2": gm["area_m2"],
             "tiles_allocated": float(self.terrain.n_tiles_allocated),
         }
-        return RunResult(metrics=metrics, channels=channels, sim_time_s=n_steps * dt)
+        return RunResult(metrics=metrics, channels=channels, sim_time_s=n_steps * dt,
+                         stepping_wall_s=stepping_wall_s)
 
     def _write_plots(self, out_dir: Path, rec: dict) -> None:
         gm = self.geom

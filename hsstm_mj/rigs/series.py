@@ -174,6 +174,7 @@ class SingleWheelSeriesScenario(Scenario):
     def run(self, out_dir: Path) -> RunResult:
         metrics, channels, table = {}, {}, []
         sim = 0.0
+        stepping = 0.0
         se = self.cfg["series"]
         hsstm_arrays = {}
         for level, (_, sc) in zip(self.levels, self.cases):
@@ -206,6 +207,7 @@ class SingleWheelSeriesScenario(Scenario):
                 row["hsstm"] = res.hsstm
                 hsstm_arrays.update({f"case{k}.{n}": v for n, v in res.hsstm.items()})
             sim += res.metrics["sim_time_s"]
+            stepping += res.stepping_wall_s
         if hsstm_arrays:
             write_npz_deterministic(out_dir / "hsstm_cases.npz", hsstm_arrays)
         if not self.cfg["scenario"]["plots"]:
@@ -219,7 +221,7 @@ class SingleWheelSeriesScenario(Scenario):
             for key in ("field", "channels", "hsstm", "solver_theta", "solver_sigma", "solver_tau"):
                 row.pop(key, None)
         return RunResult(metrics=metrics, channels=channels, sim_time_s=sim,
-                         extra={"series": table})
+                         extra={"series": table}, stepping_wall_s=stepping)
 
     def _solver(self, sc, soil, load, slip) -> dict:
         wp = sc.wheel_params

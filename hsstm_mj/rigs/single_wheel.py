@@ -14,6 +14,7 @@ means over the last ``steady_fraction`` of the constant-speed phase.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -102,6 +103,8 @@ class PassResult:
     field: dict
     #: HSSTM tire outputs of the pass (belt deflection, contact tips, grid pressure patch): arrays
     hsstm: dict | None = None
+    #: wall time of the pass's time stepping [s] (for the run summary, not a metric)
+    stepping_wall_s: float = 0.0
 
 
 class HsstmPassMonitor:
@@ -641,7 +644,8 @@ class SingleWheelRigScenario(Scenario):
         self.terrain.save_state(out_dir / "terrain_state.npz")
         extra = {"passes": [r.metrics for r in results]}
         return RunResult(metrics=metrics, channels=channels,
-                         sim_time_s=sum(r.metrics["sim_time_s"] for r in results), extra=extra)
+                         sim_time_s=sum(r.metrics["sim_time_s"] for r in results), extra=extra,
+                         stepping_wall_s=sum(r.stepping_wall_s for r in results))
 
     def _slip_command(self, t: float, t_run: float, t_end: float) -> float:
         s = self.cfg["slip"]
@@ -771,6 +775,7 @@ class SingleWheelRigScenario(Scenario):
             frac = c["rig"]["steady_fraction"]
             monitor = HsstmPassMonitor(tire, t_end - frac * (t_end - t_run))
         n_python_steps = n_steps
+        t_wall = time.perf_counter()
         if single_wheel_fast.eligible(self, tire):  # the same steps compiled, same numbers
             state["k"] = single_wheel_fast.run_steps(
                 self, k, model, data, tire, n_steps=n_steps, dof=dof, act=act,
@@ -792,6 +797,7 @@ class SingleWheelRigScenario(Scenario):
                     f"cannot carry {W:.0f} N on this wheel")
             if self.observers:
                 self.notify(model, data)
+        stepping_wall_s = time.perf_counter() - t_wall
         rec = rec[:, :state["k"]]
         ts = {n: rec[col[n]] for n in names}
         field = {}
@@ -836,7 +842,8 @@ class SingleWheelRigScenario(Scenario):
             if name not in channels:
                 channels[f"tire.{name}"] = Channel(values[:state["k"]], "see the tire model's docs",
                                                    "-", "extra output of the tire model")
-        return PassResult(metrics=metrics, channels=channels, field=field, hsstm=hsstm)
+        return PassResult(metrics=metrics, channels=channels, field=field, hsstm=hsstm,
+                          stepping_wall_s=stepping_wall_s)
 
     def _lift_wheel(self) -> None:
         """End of a pass: the wheel is lifted off, so the nodes it still loads spring back to their

@@ -11,6 +11,7 @@ interface (``"interface"``); both give the same results to round-off. See ``docs
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -212,7 +213,9 @@ class VehicleScenario(Scenario):
         sim = self.build()
         if self.observers:
             sim.observers.append(lambda m, d: self.notify(m, d))
+        t_wall = time.perf_counter()
         sim.run()
+        stepping_wall_s = time.perf_counter() - t_wall
         raw = sim.channels()
         raw["handwheel_angle"] = raw["steer_command"] * self.cfg["steering"]["steering_ratio"]
         units = {n: (u, f) for n, u, f in log_channel_names()}
@@ -222,7 +225,8 @@ class VehicleScenario(Scenario):
         metrics["sim_time_s"] = sim.step_index * self.model.opt.timestep
         if self.cfg["scenario"]["plots"]:
             self.write_plots(out_dir, raw)
-        return RunResult(metrics=metrics, channels=channels, sim_time_s=metrics["sim_time_s"])
+        return RunResult(metrics=metrics, channels=channels, sim_time_s=metrics["sim_time_s"],
+                         stepping_wall_s=stepping_wall_s)
 
     def metrics(self, ch: dict) -> dict[str, float]:
         c = self.cfg

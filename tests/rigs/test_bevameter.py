@@ -76,6 +76,8 @@ def test_mineral_loop_shape(sand):
     assert ts["plastic_sinkage"][-1] > 0.01
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "ok" and summary["channels"]["pressure"]["unit"] == "Pa"
+    # the time stepping alone is part of the run's wall time (set-up and plots are the rest)
+    assert 0.0 < summary["rtf_stepping"] * summary["sim_time_s"] < summary["wall_time_s"]
     for png in ("pressure_sinkage.png", "sinkage_history.png", "plate_height.png"):
         assert (out / png).stat().st_size > 10_000
 
