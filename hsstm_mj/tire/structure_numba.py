@@ -560,16 +560,20 @@ def implicit_stiff(x, v, h, theta, LI, LF, ylat, c, R, vc, w, latfac, bfac, W):
       about the spin axis, gradient ``(g_{i-1}, -(g_{i-1} + g_i), g_i)`` on its three nodes with
       ``g_e = (u x c'_e) / |c'_e|^2`` of the projected chord ``c'_e``, see :func:`_bend`); the
       element impulses solve ``(D^-1 + G M^-1 G^T) lam = h D^-1 g``, ``D = k theta^2 h^2 + c theta
-      h``, ``g = k (phi - phi0) + (k theta h + c) dphi/dt``, cyclic pentadiagonal
-      (:func:`penta_factor`, :func:`penta_solve`, factor in ``bfac``); exact gradients at the start
-      state, no small-angle assumption;
+      h``, ``g = k (phi_p - phi0) + (k (theta - 1/2) h + c) dphi/dt``, cyclic pentadiagonal
+      (:func:`penta_factor`, :func:`penta_solve`, factor in ``bfac``); exact angles and gradients
+      at the midpoint predictor ``x_p = x0 + h v0 / 2``, no small-angle assumption;
     - circumferential springs + drift: with ``v_th = v0 + theta dv`` the springs act at ``x0 +
-      theta h v_th`` (linearised about ``x0``) and ``x1 = x0 + h v_th``; ``theta = 1/2`` is the
+      theta h v_th = x_p + (theta - 1/2) h v0 + theta^2 h dv``, linearised about the midpoint
+      predictor ``x_p`` (chord directions and lengths taken there, so that they are second-order
+      accurate over the substep; linearised about ``x0`` they would be first order), and ``x1 =
+      x0 + h v_th``; ``theta = 1/2`` is the
       implicit midpoint rule, ``theta > 1/2`` damps the (physically irrelevant, very high)
       extensional frequencies, which removes the resonances of the split scheme
       (docs/tire_structure.md, "Integration"). ``dv = -M^-1 B^T lam`` with ``B`` the
       elongation-rate operator; the impulses solve the cyclic tridiagonal ``(D^-1 + B M^-1 B^T)
-      lam = h D^-1 g`` (:func:`cyclic_solve`), ``g = k (L - L_ref) + (k theta h + c) B v0``. The
+      lam = h D^-1 g`` (:func:`cyclic_solve`), ``g = k (L_p - L_ref) + (k (theta - 1/2) h + c)
+      B_p v0``. The
       bending and lateral increments, computed from the same start state, are added to the update
       (their directions are nearly orthogonal to the strips').
 
@@ -587,7 +591,8 @@ def implicit_stiff(x, v, h, theta, LI, LF, ylat, c, R, vc, w, latfac, bfac, W):
     cx = LF[F_CEXT]
     lref = LF[F_LREF]
     a_inv_d = 1.0 / (kx * theta * theta * h * h + cx * theta * h)
-    a_kh = kx * theta * h + cx
+    th_h = 0.5 * h
+    a_kh = kx * (theta - 0.5) * h + cx
     a_diag = a_inv_d + 2.0 * im
     # bending
     kb = LF[F_KBEND]
@@ -595,21 +600,24 @@ def implicit_stiff(x, v, h, theta, LI, LF, ylat, c, R, vc, w, latfac, bfac, W):
     cos0 = math.cos(LF[F_PHI0])
     sin0 = math.sin(LF[F_PHI0])
     b_inv_d = 1.0 / (kb * theta * theta * h * h + cb * theta * h)
-    b_kh = kb * theta * h + cb
+    b_kh = kb * (theta - 0.5) * h + cb
     # lateral bending
     kl = LF[F_KLAT]
     g_u = theta * h * kl + LF[F_CLAT]
     wx = w[0]
     wy = w[1]
     wz = w[2]
-    # ---- chords e -> e + 1 of every strip: unit vector and impulse rhs of the spring, projected
-    # chord and bending gradient; lateral displacement / rate combination of every node
+    # ---- chords e -> e + 1 of every strip at the midpoint predictor x + h v / 2: unit vector and
+    # impulse rhs of the spring, projected chord and bending gradient; lateral displacement / rate
+    # combination of every node (the lateral bending is linear: taken at the start state)
     for e in range(ns):
         ep = e + 1 if e + 1 < ns else 0
         for j in range(ne):
             a = e * ne + j
             b = ep * ne + j
-            dx, dy, dz = _diff(x, a, b)
+            dx = x[b, 0] - x[a, 0] + th_h * (v[b, 0] - v[a, 0])
+            dy = x[b, 1] - x[a, 1] + th_h * (v[b, 1] - v[a, 1])
+            dz = x[b, 2] - x[a, 2] + th_h * (v[b, 2] - v[a, 2])
             L = math.sqrt(dx * dx + dy * dy + dz * dz)
             n0 = dx / L
             n1 = dy / L

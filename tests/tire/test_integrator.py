@@ -5,7 +5,8 @@ the kernel integrates with the trapezoidal rule) of an undamped free tire on a c
 integrator is second order, so halving the substep must cut the energy error by >= 3x (ideal 4x);
 the explicit Verlet stability limit (beyond ~1.25x the automatic substep the scheme may be unstable;
 at 3x it must be); the explicit and the implicit treatment of the circumferential springs solve the
-same equations (static deflection within 1 %).
+same equations (static deflection within 1 %); in free rolling, the implicit treatment's rolling
+resistance converges under substep refinement to that of the fully explicit integrator.
 """
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ from hsstm_mj.tire import structure_reference as sr
 from hsstm_mj.tire.contact_numba import register_contact_law
 from hsstm_mj.tire.ground_shapes import GroundShape, resolve_ground
 from hsstm_mj.tire.model import HsstmTire
+from hsstm_mj.tire.rig import WheelRig, free_rolling_omega
 from hsstm_mj.tire.static import press_flat
 
 UNDAMPED = dict(c_sr=0.0, c_st=0.0, c_sl=0.0, c_br=0.0, c_bt=0.0, c_bl=0.0, c_ea=0.0, c_ei=0.0,
@@ -173,3 +175,34 @@ def test_contact_law_is_replaceable(ltx):
     assert np.abs(fc[:, :2]).max() < 1e-9 * fc[:, 2].max()
     with pytest.raises(InputError, match="CONTACT_LAW_SIG"):
         register_contact_law("bad", lambda *a: None, 1, None, None)
+
+
+def _rolling_resistance(p, nsub=None):
+    """Mean F_x [N] of the LTX rolling freely at 10 m/s under 5 kN, over 1.0-1.5 s."""
+    tire = HsstmTire(p)
+    if nsub is not None:
+        tire._nsub[1e-3] = nsub
+    defl = 5000.0 / 2.9e5
+    rig = WheelRig(tire, GroundShape.flat(0.0), speed=10.0, z0=p.unloaded_radius - defl,
+                   omega0=free_rolling_omega(p, 10.0, defl), load_n=5000.0, wheel_mass=30.0,
+                   spin_inertia=1.2, damping=3000.0)
+    rig.reset()
+    fx = [rig.step(1e-3).force_w[0] for _ in range(1500)]
+    return float(np.mean(fx[1000:]))
+
+
+@pytest.mark.slow
+def test_rolling_resistance_converges_to_the_explicit_integrator(ltx):
+    """Reference: the same run with every element explicit (velocity Verlet at its own stability
+    limit, 191 substeps per ms; measured -32.10 N, unchanged at 382). The implicit treatment
+    linearises its strip springs and bending about the substep's midpoint predictor
+    ``x + h v / 2``, so the spring directions are second-order accurate; what remains is the
+    first-order term of theta = 0.6 (measured errors 10.7 / 4.4 / 1.9 % at 7 (default) / 14 / 28
+    substeps; linearising about the start of the substep, as before, gave +25 / +13 / +6.9 %).
+    Bounds: about 1.5x the measured errors, and the error must fall by > 1.8x per halving."""
+    ref = _rolling_resistance(ltx.replace(circumferential="explicit"))
+    err = {n: abs(_rolling_resistance(ltx, n) / ref - 1.0) for n in (14, 28)}
+    assert HsstmTire(ltx).substeps(1e-3) == 7
+    assert abs(_rolling_resistance(ltx) / ref - 1.0) < 0.15
+    assert err[14] < 0.065 and err[28] < 0.03
+    assert err[14] > 1.8 * err[28]
