@@ -99,6 +99,17 @@ def write_contact(out, a, fn, f1, f2, t1x, t1y, t1z, t2x, t2y, t2z, nx, ny, nz, 
     out[a, sk.O_GNORMAL + 2] = nz
 
 
+@njit(cache=True, inline="always")
+def write_damping(out, a, c, dx, dy, dz):
+    """Report the viscous part ``-c (d . v_tip) d`` of the tip's force: coefficient ``c`` [N s/m]
+    and unit direction ``d``. The structure then integrates it implicitly (trapezoidal, second
+    order, no damping limit on the substep: ``structure_numba.implicit_contact_damping``)."""
+    out[a, sk.O_DAMP] = c
+    out[a, sk.O_DDIR] = dx
+    out[a, sk.O_DDIR + 1] = dy
+    out[a, sk.O_DDIR + 2] = dz
+
+
 @njit(sk.CONTACT_LAW_SIG, cache=True)
 def rigid_bristle_coulomb(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
     """Rigid ground: penalty normal force and Coulomb friction regularised by the bristle.
@@ -159,6 +170,7 @@ def rigid_bristle_coulomb(tips, rows, state, lpar, gcode, gpar, terrain, dt, out
         state[r, 3] = 1.0
         write_contact(out, a, fn, f1, f2, t1x, t1y, t1z, t2x, t2y, t2z, nx, ny, nz,
                       tips[a, sk.T_AREA], gap, state[r, 0], state[r, 1], state[r, 2])
+        write_damping(out, a, lpar[L_CPEN] * tips[a, sk.T_AREA], nx, ny, nz)
 
 
 @njit(sk.CONTACT_LAW_SIG, cache=True)
@@ -196,6 +208,7 @@ def rigid_viscous_coulomb(tips, rows, state, lpar, gcode, gpar, terrain, dt, out
         f2 = sc * v2
         write_contact(out, a, fn, f1, f2, t1x, t1y, t1z, t2x, t2y, t2z, nx, ny, nz,
                       tips[a, sk.T_AREA], gap, px - gap * nx, py - gap * ny, pz - gap * nz)
+        write_damping(out, a, lpar[L_CPEN] * tips[a, sk.T_AREA], nx, ny, nz)
 
 
 def pack_rigid(params) -> np.ndarray:
@@ -217,7 +230,10 @@ class ContactLaw:
     substep choice); the optional ``split_stiffness(tire_params, tip_area) -> (k_normal,
     k_tangential)`` bounds it along the ground normal and in the ground plane separately, which
     lets the substep use the structure's own directions (:func:`hsstm_mj.tire.structure.stable_substep`;
-    ``None``: the isotropic bound alone).
+    ``None``: the isotropic bound alone). ``implicit_damping = True`` declares that the kernel
+    reports all of its viscous force in the ``O_DAMP`` / ``O_DDIR`` columns (:func:`write_damping`):
+    the structure integrates that part implicitly, so the substep needs no damping margin for the
+    tread. Otherwise the substep keeps the margin of the penalty damping ``c_penalty`` per tip.
     """
 
     name: str
@@ -226,6 +242,7 @@ class ContactLaw:
     pack: Callable
     max_stiffness: Callable
     split_stiffness: Callable | None = None
+    implicit_damping: bool = False
 
     @property
     def address(self) -> int:
@@ -237,7 +254,7 @@ _REGISTRY: dict[str, ContactLaw] = {}
 
 
 def register_contact_law(name: str, kernel, n_state: int, pack, max_stiffness,
-                         split_stiffness=None) -> ContactLaw:
+                         split_stiffness=None, implicit_damping: bool = False) -> ContactLaw:
     """Register (or replace) a contact law under ``name`` and return it (fields: :class:`ContactLaw`).
 
     ``kernel`` must be an ``@njit`` dispatcher compiled with exactly ``CONTACT_LAW_SIG`` (pass that
@@ -251,7 +268,8 @@ def register_contact_law(name: str, kernel, n_state: int, pack, max_stiffness,
                          allowed="numba dispatcher with hsstm_mj.tire.structure_numba.CONTACT_LAW_SIG")
     if not (isinstance(n_state, int) and n_state >= 1):
         raise InputError("state width must be a positive integer", key=name, value=n_state)
-    law = ContactLaw(name, kernel, n_state, pack, max_stiffness, split_stiffness)
+    law = ContactLaw(name, kernel, n_state, pack, max_stiffness, split_stiffness,
+                     bool(implicit_damping))
     _REGISTRY[name] = law
     return law
 
@@ -285,6 +303,6 @@ def _viscous_stiffness(params, tip_area: float) -> float:
 
 
 register_contact_law("rigid_bristle_coulomb", rigid_bristle_coulomb, 4, pack_rigid,
-                     _rigid_stiffness, _rigid_split)
+                     _rigid_stiffness, _rigid_split, implicit_damping=True)
 register_contact_law("rigid_viscous_coulomb", rigid_viscous_coulomb, 1, pack_rigid,
-                     _viscous_stiffness, _viscous_split)
+                     _viscous_stiffness, _viscous_split, implicit_damping=True)

@@ -29,8 +29,9 @@ def normal_and_basis(tips, lpar):
     return gap, n, area, fn, t1, t2
 
 
-def write_contact_rows(out, on, fn, f1, f2, t1, t2, n, area, point):
-    """NumPy twin of ``contact_numba.write_contact`` for the rows ``on`` in contact."""
+def write_contact_rows(out, on, fn, f1, f2, t1, t2, n, area, point, damping):
+    """NumPy twin of ``contact_numba.write_contact`` (and ``write_damping``: coefficient
+    ``damping`` [N s/m] along ``n``) for the rows ``on`` in contact."""
     force = fn[:, None] * n + f1[:, None] * t1 + f2[:, None] * t2
     out[on, 0:3] = force[on]
     out[on, sk.O_NORMAL] = fn[on]
@@ -40,6 +41,8 @@ def write_contact_rows(out, on, fn, f1, f2, t1, t2, n, area, point):
     out[on, sk.O_CONTACT] = 1.0
     out[on, sk.O_POINT:sk.O_POINT + 3] = point[on]
     out[on, sk.O_GNORMAL:sk.O_GNORMAL + 3] = n[on]
+    out[on, sk.O_DAMP] = damping[on]
+    out[on, sk.O_DDIR:sk.O_DDIR + 3] = n[on]
 
 
 def rigid_bristle_coulomb(tips, rows, state, lpar):
@@ -62,7 +65,7 @@ def rigid_bristle_coulomb(tips, rows, state, lpar):
     f1, f2 = f1 * sc, f2 * sc
     d1, d2 = f1 / tips[:, sk.T_KT], f2 / tips[:, sk.T_KL]
     s = p0 - gap[:, None] * n + d1[:, None] * t1 + d2[:, None] * t2
-    write_contact_rows(out, on, fn, f1, f2, t1, t2, n, area, s)
+    write_contact_rows(out, on, fn, f1, f2, t1, t2, n, area, s, lpar[L_CPEN] * area)
     st[rows[on], 0:3] = s[on]
     st[rows[on], 3] = 1.0
     st[rows[~on]] = 0.0
@@ -80,5 +83,6 @@ def rigid_viscous_coulomb(tips, lpar):
     out = np.zeros((len(tips), sk.N_OUTCOL))
     out[:, sk.O_GAP] = gap
     on = fn > 0.0
-    write_contact_rows(out, on, fn, f1, f2, t1, t2, n, area, tips[:, 0:3] - gap[:, None] * n)
+    write_contact_rows(out, on, fn, f1, f2, t1, t2, n, area, tips[:, 0:3] - gap[:, None] * n,
+                       lpar[L_CPEN] * area)
     return out

@@ -143,7 +143,7 @@ def _max_stiffness(params: TireParams, tip_area: float) -> float:
 
 
 SOIL_LAW = register_contact_law("soil", sc.soil_tip_contact, sc.N_STATE, _pack_registered,
-                                _max_stiffness)
+                                _max_stiffness, implicit_damping=True)
 
 
 class SoilTire(HsstmTire):

@@ -183,6 +183,7 @@ def soil_tip_contact(tips, rows, state, lpar, terrain, dt):
     fnm = pl * d_area
     fvec = -fnm[:, None] * er[a_l]
     fvec[:, 2] += R.damping_stress(soil, -tips[a_l, 5]) * w * cell
+    c_tip = np.where(-tips[a_l, 5] > 0.0, soil[sc.I_DAMPING], 0.0) * w * cell
     jm = np.hypot(jt[a_l], jl[a_l])
     has = jm > 1e-12
     tau = R.shear_stress(soil, pl, jm, fl[nd])
@@ -197,6 +198,8 @@ def soil_tip_contact(tips, rows, state, lpar, terrain, dt):
     np.add.at(out[:, sk.O_PRESSURE], a_l, d_area)
     np.add.at(out[:, sk.O_SHEAR1], a_l, f1)
     np.add.at(out[:, sk.O_SHEAR2], a_l, f2)
+    np.add.at(out[:, sk.O_DAMP], a_l, c_tip)
+    out[out[:, sk.O_DAMP] > 0.0, sk.O_DDIR + 2] = 1.0
     np.add.at(out[:, sk.O_POINT:sk.O_POINT + 3], a_l,
               fnm[:, None] * np.column_stack((xs, ys, zb[nd])))
     np.add.at(out[:, sk.O_CONTACT], a_l, 1.0)

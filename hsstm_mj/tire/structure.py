@@ -173,6 +173,8 @@ def build_layout(p: TireParams, *, explicit_circumferential: bool | None = None)
 def explicit_stiffness_bound(layout: TireLayout, contact_law) -> tuple[float, float, dict]:
     """Gershgorin bounds of the explicit part, per mass: stiffness [N/m] and damping [N s/m].
 
+    Damping: sidewall plus two belt elements, plus the tread penalty damping ``n_tip c_penalty A``
+    unless the law's viscous force is integrated implicitly (``ContactLaw.implicit_damping``).
     Row sums of the element stiffness matrices touching the most loaded mass (an edge mass):
     sidewall ``max(k_r, k_t, k_l)``; two belt elements ``4 max(k_bt, k_bl, k_br)``; hoop-tension
     geometric stiffness ``4 T / L``; pressure follower ``F_p (2 / L + 1 / dy)``; tips ``n_tip`` x the
@@ -200,8 +202,9 @@ def explicit_stiffness_bound(layout: TireLayout, contact_law) -> tuple[float, fl
         parts["bending (explicit)"] = 16.0 * LF[sk.F_KBEND] / lc ** 2
         parts["lateral bending (explicit)"] = 16.0 * LF[sk.F_KLAT]
     damp = (max(LF[sk.F_CSR], LF[sk.F_CST], LF[sk.F_CSL])
-            + 4.0 * max(LF[sk.F_CBT], LF[sk.F_CBL], LF[sk.F_CBR])
-            + layout.n_tip * p.c_penalty * LF[sk.F_TIPAREA])
+            + 4.0 * max(LF[sk.F_CBT], LF[sk.F_CBL], LF[sk.F_CBR]))
+    if not contact_law.implicit_damping:
+        damp += layout.n_tip * p.c_penalty * LF[sk.F_TIPAREA]
     if layout.LI[sk.I_EXPLICIT]:
         damp += 4.0 * LF[sk.F_CEXT] + 16.0 * LF[sk.F_CLAT] + 16.0 * LF[sk.F_CBEND] / lc ** 2
     return float(sum(parts.values())), float(damp), parts

@@ -68,7 +68,10 @@ N_TIPCOL = 24
 # contact-law output columns
 O_FORCE, O_NORMAL, O_PRESSURE, O_SHEAR1, O_SHEAR2, O_GAP, O_CONTACT, O_POINT, O_GNORMAL = \
     0, 3, 4, 5, 6, 7, 8, 9, 12
-N_OUTCOL = 15
+#: viscous part of the tip force, ``-c (d . v_tip) d``: coefficient ``c`` [N s/m] and unit direction
+#: ``d``; the structure integrates it implicitly (:func:`implicit_contact_damping`)
+O_DAMP, O_DDIR = 15, 16
+N_OUTCOL = 19
 # summary vector returned by advance()
 (S_FX, S_FY, S_FZ, S_MX, S_MY, S_MZ, S_CFX, S_CFY, S_CFZ, S_NSUM, S_CX, S_CY, S_CZ,
  S_NX, S_NY, S_NZ, S_AREA, S_NTIPS, S_PWORK, S_BLOWUP, S_NSUB, S_MAXPEN, S_NCAND) = range(23)
@@ -976,6 +979,74 @@ def apply_contact(f, out, owner, n, summary, weight):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def implicit_contact_damping(f, out, owner, n, alpha, corr):
+    """Second half kick's tread damping at the end-of-substep velocity (trapezoidal damping).
+
+    The law evaluated its viscous force ``-c_q (d_q . v) d_q`` (columns ``O_DAMP``, ``O_DDIR``)
+    with the velocity ``v*`` before the second half kick. With ``C_k = sum_q c_q d_q d_q^T`` over
+    the tips of mass ``k`` and ``v_1 = v* + alpha F_k`` (``alpha = h / (2 m)``), the force with
+    the damping at ``v_1``, ``F_k = f_k - C_k (v_1 - v*)``, solves ``(I + alpha C_k) F_k = f_k``:
+    ``f`` is overwritten with it, so that the kick and the next substep's first half kick
+    (first-same-as-last) see the damping at the velocity it acts on. Velocity Verlet with the
+    damping at ``v*`` is first order in it and stable only for ``h < (2 / w)(sqrt(1 + z^2) - z)``;
+    trapezoidal damping is second order and needs no damping margin. ``corr`` (3,) receives the
+    change of the total contact force.
+    """
+    corr[0] = 0.0
+    corr[1] = 0.0
+    corr[2] = 0.0
+    a = 0
+    while a < n:
+        k = owner[a]
+        c00 = 0.0
+        c01 = 0.0
+        c02 = 0.0
+        c11 = 0.0
+        c12 = 0.0
+        c22 = 0.0
+        while a < n and owner[a] == k:
+            cq = out[a, O_DAMP]
+            if cq > 0.0:
+                dx = out[a, O_DDIR]
+                dy = out[a, O_DDIR + 1]
+                dz = out[a, O_DDIR + 2]
+                c00 += cq * dx * dx
+                c01 += cq * dx * dy
+                c02 += cq * dx * dz
+                c11 += cq * dy * dy
+                c12 += cq * dy * dz
+                c22 += cq * dz * dz
+            a += 1
+        if c00 + c11 + c22 > 0.0:
+            a00 = 1.0 + alpha * c00
+            a01 = alpha * c01
+            a02 = alpha * c02
+            a11 = 1.0 + alpha * c11
+            a12 = alpha * c12
+            a22 = 1.0 + alpha * c22
+            # symmetric positive definite (I + PSD): adjugate over the determinant (>= 1)
+            i00 = a11 * a22 - a12 * a12
+            i01 = a02 * a12 - a01 * a22
+            i02 = a01 * a12 - a02 * a11
+            i11 = a00 * a22 - a02 * a02
+            i12 = a01 * a02 - a00 * a12
+            i22 = a00 * a11 - a01 * a01
+            det = a00 * i00 + a01 * i01 + a02 * i02
+            fx = f[k, 0]
+            fy = f[k, 1]
+            fz = f[k, 2]
+            gx = (i00 * fx + i01 * fy + i02 * fz) / det
+            gy = (i01 * fx + i11 * fy + i12 * fz) / det
+            gz = (i02 * fx + i12 * fy + i22 * fz) / det
+            corr[0] += gx - fx
+            corr[1] += gy - fy
+            corr[2] += gz - fz
+            f[k, 0] = gx
+            f[k, 1] = gy
+            f[k, 2] = gz
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def contact_summary(out, n, summary):
     """Patch quantities of the last evaluation: normal-force sum, centroid, mean normal, area."""
     nsum = 0.0
@@ -1037,6 +1108,7 @@ def _evaluate(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et,
         for a in range(n):
             for q in range(4):
                 tips[a, T_GAP + q] = gq[a, q]
+            out[a, O_DAMP] = 0.0          # a law that does not report damping leaves it explicit
         law(tips[:n], rows[:n], state, lpar, gcode, gpar, terrain, h, out[:n])
         apply_contact(f, out, owner, n, summary, weight)
     return n
@@ -1080,6 +1152,7 @@ def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth
     et = np.empty((ns, 3))
     er = np.empty((ns, 3))
     wrench = np.empty(6)
+    dcorr = np.zeros(3)
     R = np.empty((3, 3))
     c = np.empty(3)
     for q in range(3):
@@ -1124,6 +1197,10 @@ def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth
                       terrain, h, out, summary, wlast)
         for q in range(6):
             summary[S_FX + q] += wlast * wrench[q]
+        if n > 0:
+            implicit_contact_damping(f, out, owner, n, 0.5 * h * im, dcorr)
+            for q in range(3):
+                summary[S_CFX + q] += wlast * dcorr[q]
         # second half kick
         for k in range(N):
             v[k, 0] += 0.5 * h * im * f[k, 0]
@@ -1134,7 +1211,7 @@ def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth
     for q in range(6):
         wrench0[q] = wrench[q]
     for q in range(3):
-        wrench0[6 + q] = 0.0
+        wrench0[6 + q] = dcorr[q] if n > 0 else 0.0
     for a in range(n):
         for q in range(3):
             wrench0[6 + q] += out[a, q]

@@ -91,7 +91,8 @@ class LuGreParams:
         """
         return ContactLaw(name, ln.lugre_brush, ln.N_STATE_LUGRE, self.vector,
                           lambda p, area: ln.lugre_max_stiffness(p, area, self.vector(p)),
-                          lambda p, area: ln.lugre_split_stiffness(p, area, self.vector(p)))
+                          lambda p, area: ln.lugre_split_stiffness(p, area, self.vector(p)),
+                          implicit_damping=True)
 
 
 def stribeck(v, mu_c: float, mu_s: float, v_s: float, alpha: float) -> np.ndarray:
@@ -283,5 +284,6 @@ def lugre_brush_reference(tips: np.ndarray, state: np.ndarray, rows: np.ndarray,
         state[rows[on], ln.LS_HAVE] = 1.0
     f1 = -m1 * fn
     f2 = -m2 * fn
-    write_contact_rows(out, on, fn, f1, f2, t1, t2, nrm, area, tips[:, 0:3] - gap[:, None] * nrm)
+    write_contact_rows(out, on, fn, f1, f2, t1, t2, nrm, area, tips[:, 0:3] - gap[:, None] * nrm,
+                       lpar[ln.LG_CPEN] * area)
     return out

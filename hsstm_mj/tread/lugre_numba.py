@@ -37,7 +37,8 @@ from numba import njit
 
 from hsstm_mj.tire import structure_numba as sk
 from hsstm_mj.tire.contact_numba import (_no_contact, _normal_force, _tangent_basis,
-                                         register_contact_law, write_contact)
+                                         register_contact_law, write_contact,
+                                         write_damping)
 
 # parameter vector: slots 1-2 are the penalty normal force of the rigid laws (read by _normal_force)
 (LG_MUC, LG_KPEN, LG_CPEN, LG_MUS, LG_VS, LG_ALPHA, LG_S0X, LG_S0Y, LG_S1X, LG_S1Y, LG_S2X,
@@ -131,6 +132,7 @@ def lugre_brush(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
         write_contact(out, a, fn, f1, f2, t1x, t1y, t1z, t2x, t2y, t2z, nx, ny, nz,
                       tips[a, sk.T_AREA], gap, tips[a, 0] - gap * nx, tips[a, 1] - gap * ny,
                       tips[a, 2] - gap * nz)
+        write_damping(out, a, lpar[LG_CPEN] * tips[a, sk.T_AREA], nx, ny, nz)
 
 
 #: Stribeck parameters used when none are given: the fit of the brush to the TVD3 reference tyre's
@@ -213,4 +215,5 @@ def lugre_split_stiffness(params, tip_area: float, lpar: np.ndarray | None = Non
 
 
 LUGRE_LAW = register_contact_law("lugre", lugre_brush, N_STATE_LUGRE, pack_lugre,
-                                 lugre_max_stiffness, lugre_split_stiffness)
+                                 lugre_max_stiffness, lugre_split_stiffness,
+                                 implicit_damping=True)

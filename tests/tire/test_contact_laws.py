@@ -2,7 +2,10 @@
 
 References: ``contact_reference`` (same formulas, vectorised; agreement to 1e-12 relative); the
 Coulomb cone (tangential force = mu N while sliding, below it while sticking) and the penalty law
-``N = k_s (-gap)`` at rest (closed form).
+``N = k_s (-gap)`` at rest (closed form); the damping the laws report for the structure's implicit
+treatment (``O_DAMP``, ``O_DDIR``) is the derivative of their force with respect to the tip
+velocity (central differences; the force is linear in it while the tip sticks and N > 0, so only
+round-off separates them: 1e-6 relative).
 """
 import numpy as np
 import pytest
@@ -68,3 +71,37 @@ def test_penalty_and_coulomb_limit(ltx):
     rigid_bristle_coulomb(tips, rows, state, lpar, 0, np.zeros(6), empty_terrain_arrays(), 0.0, out)
     ft = np.hypot(out[0, sk.O_SHEAR1], out[0, sk.O_SHEAR2]) * 4e-4
     assert ft == pytest.approx(ltx.mu * out[0, sk.O_NORMAL], rel=1e-12)
+
+
+@pytest.mark.parametrize("law", [rigid_bristle_coulomb, rigid_viscous_coulomb])
+def test_reported_damping_is_the_velocity_derivative_of_the_normal_force(ltx, law):
+    lpar = pack_rigid(ltx.replace(mu=5.0))          # bristle law: every tip sticks
+    rng = np.random.default_rng(7)
+    n = 50
+    tips = _tips(n, rng)
+    tips[:, sk.T_GAP] = rng.uniform(-0.002, -0.0005, n)     # all in contact, well away from N = 0
+    tips[:, 3:6] *= 0.01
+    rows = np.arange(n, dtype=np.int64)
+    terr = empty_terrain_arrays()
+    state = np.zeros((n, 4))
+    state[:, 0:3] = tips[:, 0:3] + rng.normal(size=(n, 3)) * 1e-4
+    state[:, 3] = 1.0
+
+    def force(t):
+        out = np.zeros((n, sk.N_OUTCOL))
+        law(t, rows, state.copy(), lpar, 0, np.zeros(6), terr, 0.0, out)
+        return out
+
+    out = force(tips)
+    assert np.all(out[:, sk.O_NORMAL] > 0.0)
+    d = out[:, sk.O_DDIR:sk.O_DDIR + 3]
+    assert np.allclose(np.linalg.norm(d, axis=1), 1.0)
+    eps = 1e-5
+    for q in range(3):
+        tp, tm = tips.copy(), tips.copy()
+        tp[:, 3 + q] += eps
+        tm[:, 3 + q] -= eps
+        dfn = (force(tp)[:, sk.O_NORMAL] - force(tm)[:, sk.O_NORMAL]) / (2 * eps)
+        # N = k_s (-gap) - c (v . n): dN/dv_q = -c n_q, and the reported direction is n
+        assert np.allclose(dfn, -out[:, sk.O_DAMP] * d[:, q], rtol=1e-6,
+                           atol=1e-6 * out[:, sk.O_DAMP].max())

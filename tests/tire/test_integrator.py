@@ -194,15 +194,46 @@ def _rolling_resistance(p, nsub=None):
 @pytest.mark.slow
 def test_rolling_resistance_converges_to_the_explicit_integrator(ltx):
     """Reference: the same run with every element explicit (velocity Verlet at its own stability
-    limit, 191 substeps per ms; measured -32.10 N, unchanged at 382). The implicit treatment
-    linearises its strip springs and bending about the substep's midpoint predictor
-    ``x + h v / 2``, so the spring directions are second-order accurate; what remains is the
-    first-order term of theta = 0.6 (measured errors 10.7 / 4.4 / 1.9 % at 7 (default) / 14 / 28
-    substeps; linearising about the start of the substep, as before, gave +25 / +13 / +6.9 %).
-    Bounds: about 1.5x the measured errors, and the error must fall by > 1.8x per halving."""
+    limit, 191 substeps per ms; -37.10 N, a coefficient of 0.0070, what c_penalty is calibrated to;
+    unchanged at 382). Two parts of the implicit scheme make it converge: the strip springs and
+    bending are linearised about the substep's midpoint predictor ``x + h v / 2`` (about the start
+    of the substep the spring directions were first order: +25 / +13 / +6.9 % at 7 / 14 / 28
+    substeps with c_penalty = 100 kPa s/m), and the tread damping is trapezoidal
+    (``implicit_contact_damping``; at the half-kick velocity it was first order and limited the
+    substep). What remains is the first-order term of theta = 0.6. Measured errors: 8.5 / 2.1 /
+    0.8 % at 5 (default) / 14 / 28 substeps. Bounds: about 1.5x those, and the error must fall by
+    more than 2x per halving."""
     ref = _rolling_resistance(ltx.replace(circumferential="explicit"))
+    assert -ref / (5000.0 + 30.0 * 9.81) == pytest.approx(0.0070, abs=0.0002)
     err = {n: abs(_rolling_resistance(ltx, n) / ref - 1.0) for n in (14, 28)}
-    assert HsstmTire(ltx).substeps(1e-3) == 7
-    assert abs(_rolling_resistance(ltx) / ref - 1.0) < 0.15
-    assert err[14] < 0.065 and err[28] < 0.03
-    assert err[14] > 1.8 * err[28]
+    assert HsstmTire(ltx).substeps(1e-3) == 5
+    assert abs(_rolling_resistance(ltx) / ref - 1.0) < 0.13
+    assert err[14] < 0.035 and err[28] < 0.013
+    assert err[14] > 2.0 * err[28]
+
+
+def test_implicit_contact_damping_solves_the_trapezoidal_kick():
+    """Reference: the definition. With ``C_k = sum_q c_q d_q d_q^T`` over the tips of mass ``k``,
+    the corrected force solves ``(I + alpha C_k) F_k = f_k`` (numpy solve); masses without
+    reported damping keep their force; ``corr`` is the change of the total force."""
+    rng = np.random.default_rng(3)
+    owner = np.array([2, 2, 2, 2, 5, 5, 5, 5, 6, 6], dtype=np.int64)
+    out = np.zeros((len(owner), sk.N_OUTCOL))
+    d = rng.normal(size=(len(owner), 3))
+    out[:, sk.O_DDIR:sk.O_DDIR + 3] = d / np.linalg.norm(d, axis=1)[:, None]
+    out[:, sk.O_DAMP] = rng.uniform(10.0, 50.0, len(owner))
+    out[5, sk.O_DAMP] = 0.0             # a tip of mass 5 without damping
+    out[8:, sk.O_DAMP] = 0.0            # mass 6: none
+    f = rng.normal(size=(8, 3)) * 100.0
+    f0 = f.copy()
+    corr = np.empty(3)
+    alpha = 0.5 * 2e-4 / 0.03
+    sk.implicit_contact_damping(f, out, owner, len(owner), alpha, corr)
+    for k in (2, 5):
+        rows = owner == k
+        C = sum(c * np.outer(dd, dd) for c, dd in zip(out[rows, sk.O_DAMP],
+                                                      out[rows, sk.O_DDIR:sk.O_DDIR + 3]))
+        assert np.allclose(f[k], np.linalg.solve(np.eye(3) + alpha * C, f0[k]), rtol=1e-12)
+    untouched = [k for k in range(8) if k not in (2, 5)]
+    assert np.array_equal(f[untouched], f0[untouched])
+    assert np.allclose(corr, (f - f0).sum(axis=0), rtol=1e-12)

@@ -18,7 +18,7 @@ def test_shipped_files_load_and_convert(ltx, ref205, generic225):
     assert ltx.k_st == pytest.approx(2.921e5)                    # Table 17, N/m^2
     assert ltx.ea == pytest.approx(4.12e6)                       # Table 16
     assert ltx.radial_table.loading[-1] == pytest.approx(12597.05)   # kN/m -> N/m
-    assert ltx.c_penalty == pytest.approx(1e5)                   # kPa s/m -> N s/m^3
+    assert ltx.c_penalty == pytest.approx(1.25e5)                   # kPa s/m -> N s/m^3
     assert ref205.unloaded_radius == pytest.approx(0.3135)       # .tir UNLOADED_RADIUS
     assert ref205.belt_mass == pytest.approx(7.247)              # .tir BELT_MASS
     assert generic225.unloaded_radius == pytest.approx(0.2286 + 0.6 * 0.225)

@@ -359,3 +359,28 @@ def test_law_needs_the_terrain_soil():
     rigid = TerrainGrid(GridSpec(-1, -1, 2, 2, 0.02), None, deformable=False)
     with pytest.raises(InputError, match="deformable"):
         tire.check_terrain(rigid)
+
+
+def test_reported_damping_is_the_velocity_derivative_of_the_soil_force():
+    """The damping the law reports for the structure's implicit treatment (``O_DAMP`` along
+    ``O_DDIR`` = up) is the derivative of the tip's vertical force with respect to its downward
+    velocity, SPEC (160) ``C_ng v`` over the tip's share of the loaded cells (central differences,
+    evaluation only, ``dt = 0``: the force is linear in the velocity, so round-off alone separates
+    them); a tip moving up reports none (the damping is one-sided)."""
+    t = _terrain(0.01)
+    tips, rows = flat_tips(NC, NL, LT, LL, CX, CY, -0.03, velocity=(0.1, 0.0, -0.2))
+    lp = flat_lpar(NC, NL, LT, LL, SAND)
+    state = np.zeros((len(tips), sc.N_STATE))
+    out = call_law(t, tips.copy(), rows, state.copy(), lp, 0.0)
+    c = out[:, sk.O_DAMP]
+    assert np.all(c > 0.0) and np.allclose(out[:, sk.O_DDIR:sk.O_DDIR + 3], [0.0, 0.0, 1.0])
+    eps = 1e-4
+    fz = []
+    for dv in (eps, -eps):
+        tq = tips.copy()
+        tq[:, 5] += dv
+        fz.append(call_law(t, tq, rows, state.copy(), lp, 0.0)[:, 2])
+    assert np.allclose((fz[0] - fz[1]) / (2 * eps), -c, rtol=1e-6)
+    assert c.sum() == pytest.approx(SAND.c_ng * NC * LT * NL * LL, rel=1e-9)
+    up, _ = flat_tips(NC, NL, LT, LL, CX, CY, -0.03, velocity=(0.1, 0.0, 0.2))
+    assert np.all(call_law(t, up, rows, state.copy(), lp, 0.0)[:, sk.O_DAMP] == 0.0)
