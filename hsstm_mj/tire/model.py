@@ -15,13 +15,15 @@ from hsstm_mj.coupling.interface import ContactField, TireModel, TireOutput, Whe
 from hsstm_mj.errors import InputError, SimulationBlowUp
 from hsstm_mj.tire import structure_numba as sk
 from hsstm_mj.tire.contact_numba import ContactLaw, get_contact_law
-from hsstm_mj.tire.ground_shapes import GroundShape, resolve_ground
+from hsstm_mj.tire.ground_shapes import GROUND_GRID, GroundShape, resolve_ground
 from hsstm_mj.tire.params import TireParams, load_tire
 from hsstm_mj.tire.structure import (TireLayout, build_layout, lateral_factor, stable_substep,
                                      substeps_for)
 
 _STATE_KEYS = ("x", "v", "f", "nrm", "wrench0", "tip_state", "cand", "prev_cand")
 _NO_GROUND = GroundShape.flat(-1.0e6)
+#: ground parameters of a terrain grid (unused by the grid query; read-only)
+_NO_GPAR = np.zeros(1)
 _UP = np.array([0.0, 0.0, 1.0])
 
 
@@ -74,6 +76,8 @@ class HsstmTire(TireModel):
         self.h_max = stable_substep(lay, self.law)
         self._lat_factors: dict[tuple[int, int], np.ndarray] = {}
         self._nsub: dict[float, int] = {}
+        #: per MuJoCo step length: (substeps, lateral-bending factor)
+        self._per_dt: dict[float, tuple[int, np.ndarray]] = {}
 
     # ------------------------------------------------------------------ set-up
     def reset(self, wheel: WheelState, terrain=None) -> None:
@@ -97,8 +101,10 @@ class HsstmTire(TireModel):
             return terrain.code, terrain.params, terrain._dummy
         if hasattr(terrain, "ensure_region"):
             r = 1.2 * self.params.unloaded_radius
-            p = wheel.position
-            terrain.ensure_region(p[0] - r, p[0] + r, p[1] - r, p[1] + r)
+            x, y = float(wheel.position[0]), float(wheel.position[1])
+            terrain.ensure_region(x - r, x + r, y - r, y + r)
+            if hasattr(terrain, "arrays"):          # a terrain grid (resolve_ground's first case)
+                return GROUND_GRID, _NO_GPAR, terrain.arrays()
         below = np.asarray(wheel.position) - np.array([0.0, 0.0, self.params.unloaded_radius])
         return resolve_ground(terrain, near_point=below)
 
@@ -136,7 +142,11 @@ class HsstmTire(TireModel):
         if not self._ready:
             self.reset(wheel, terrain)
         lay = self.layout
-        nsub = self.substeps(dt)
+        per_dt = self._per_dt.get(dt)
+        if per_dt is None:
+            nsub = self.substeps(dt)
+            per_dt = self._per_dt[dt] = (nsub, self._lateral_factor(dt, nsub))
+        nsub, latfac = per_dt
         gcode, gpar, tarr = self._ground(wheel, terrain)
         sk.advance(self.x, self.v, self.f, self.nrm, self.wrench0, self.tip_state, self.cand,
                    self.prev_cand, lay.LI, lay.LF, lay.tab, lay.cth, lay.sth, lay.ylat, lay.tip_off,
@@ -145,7 +155,7 @@ class HsstmTire(TireModel):
                    np.ascontiguousarray(wheel.velocity, dtype=float),
                    np.ascontiguousarray(wheel.angular_velocity, dtype=float), dt, nsub,
                    self._law_addr, self.lpar, gcode, gpar, tarr, self.summary, self._tips,
-                   self._rows, self._owner, self._out, self._gq, self._lateral_factor(dt, nsub))
+                   self._rows, self._owner, self._out, self._gq, latfac)
         s = self.summary
         if s[sk.S_BLOWUP] != 0.0:
             k = int(s[sk.S_BLOWUP]) - 1

@@ -169,6 +169,9 @@ class SoilTire(HsstmTire):
     def __init__(self, params: TireParams | str, *, bulldozing: bool = True):
         p = params if isinstance(params, TireParams) else load_tire(params)
         super().__init__(p, contact_law=SOIL_LAW, lpar=pack_soil(p, bulldozing=bulldozing))
+        #: the terrain whose soil ``lpar`` holds (its soil vector is fixed at construction): the
+        #: steps that follow only bind the rim velocity
+        self._bound_terrain = None
 
     def check_terrain(self, terrain) -> None:
         if getattr(terrain, "soil_vector", None) is None or not getattr(terrain, "deformable", False):
@@ -182,10 +185,15 @@ class SoilTire(HsstmTire):
     def reset(self, wheel: WheelState, terrain=None) -> None:
         self.check_terrain(terrain)
         prepare_lpar(self.lpar, wheel, terrain)
+        self._bound_terrain = terrain
         super().reset(wheel, terrain)
 
     def advance(self, wheel: WheelState, terrain, dt: float) -> np.ndarray:
-        prepare_lpar(self.lpar, wheel, terrain)
+        if terrain is self._bound_terrain:
+            self.lpar[sc.P_VC:sc.P_VC + 3] = wheel.velocity
+        else:
+            prepare_lpar(self.lpar, wheel, terrain)
+            self._bound_terrain = terrain
         s = super().advance(wheel, terrain, dt)
         if self.lpar[sc.D_STATUS] != 0.0:
             raise SimulationBlowUp(f"HSSTM tire '{self.params.name}' at t = {self.time:.6g} s: a "
@@ -206,10 +214,7 @@ class SoilTire(HsstmTire):
     def _channels(self, s: np.ndarray) -> tuple[float, dict]:
         _, extra = super()._channels(s)
         extra.update(self.patch())
-        n = int(np.count_nonzero(self.cand)) * self.layout.n_tip
-        o = self._out[:n]
-        on = o[:, sk.O_CONTACT] > 0.0
-        extra["pressure_max"] = float(o[on, sk.O_PRESSURE].max()) if on.any() else 0.0
+        extra["pressure_max"] = float(s[sk.S_PMAX])
         return float(self.lpar[sc.D_SINK]), extra
 
     def patch(self) -> dict[str, float]:
@@ -233,3 +238,4 @@ class SoilTire(HsstmTire):
                 raise InputError("soil law state has the wrong shape", key="soil_lpar",
                                  value=lp.shape, allowed=str(self.lpar.shape))
             self.lpar[:] = lp
+            self._bound_terrain = None           # re-check the soil against the next terrain

@@ -257,6 +257,32 @@ def _power_omega(K: np.ndarray, mass: float, n_iter: int) -> float:
     return math.sqrt(lam)
 
 
+#: frequencies [rad/s] of layouts analysed in this process, keyed by the layout's arrays and the
+#: flat-contact stiffness: the Jacobian costs ~0.1 s (LTX), and rigs, sweeps and vehicles build
+#: the same tire again and again. Bounded (oldest entries dropped first).
+_OMEGA_CACHE: dict[tuple, tuple[float, float | None]] = {}
+_OMEGA_CACHE_SIZE = 256
+
+
+def _structure_omegas(layout: TireLayout, contact: tuple[float, float] | None,
+                      n_iter: int = 200) -> tuple[float, float | None]:
+    """``(w_s, w_flat)``: the explicit structure's largest frequency, and with the flat contact
+    ``contact = (k_n, k_t)`` of every mass (``None`` without), from one Jacobian; cached."""
+    key = (layout.LI.tobytes(), layout.LF.tobytes(), layout.tab.tobytes(),
+           layout.tip_off.tobytes(), contact, n_iter)
+    hit = _OMEGA_CACHE.get(key)
+    if hit is not None:
+        return hit
+    K = _explicit_stiffness_matrix(layout)
+    w_s = _power_omega(K, layout.mass, n_iter)
+    w_flat = None if contact is None else _power_omega(_with_flat_contact(K, layout, *contact),
+                                                       layout.mass, n_iter)
+    if len(_OMEGA_CACHE) >= _OMEGA_CACHE_SIZE:
+        del _OMEGA_CACHE[next(iter(_OMEGA_CACHE))]
+    _OMEGA_CACHE[key] = (w_s, w_flat)
+    return w_s, w_flat
+
+
 def explicit_omega_max(layout: TireLayout, n_iter: int = 200,
                        contact: tuple[float, float] | None = None) -> float:
     """Largest angular frequency [rad/s] of the explicit structural part, by power iteration.
@@ -267,10 +293,8 @@ def explicit_omega_max(layout: TireLayout, n_iter: int = 200,
     every mass at once, ground normal along the mass's radial direction (flat ground under each
     mass): ``k_n e_r e_r^T + k_t (I - e_r e_r^T)``.
     """
-    K = _explicit_stiffness_matrix(layout)
-    if contact is not None:
-        K = _with_flat_contact(K, layout, *contact)
-    return _power_omega(K, layout.mass, n_iter)
+    w_s, w_flat = _structure_omegas(layout, contact, n_iter)
+    return w_s if contact is None else w_flat
 
 
 #: the substep stays below this fraction of the stability limit for a ground normal in ANY
@@ -304,16 +328,16 @@ def stable_substep(layout: TireLayout, contact_law) -> float:
     _, c, parts = explicit_stiffness_bound(layout, contact_law)
     m = layout.mass
     p = layout.params
-    K = _explicit_stiffness_matrix(layout)
-    w_s = _power_omega(K, m, 200)
+    contact = None
+    if contact_law.split_stiffness is not None:
+        k_n, k_t = contact_law.split_stiffness(p, layout.LF[sk.F_TIPAREA])
+        contact = (float(layout.n_tip * k_n), float(layout.n_tip * k_t))
+    w_s, w_flat = _structure_omegas(layout, contact)
     h_any = _verlet_limit(math.sqrt(w_s ** 2 + parts["tread contact"] / m), c, m)
-    if contact_law.split_stiffness is None:
+    if contact is None:
         h = p.safety * h_any
     else:
-        k_n, k_t = contact_law.split_stiffness(p, layout.LF[sk.F_TIPAREA])
-        K = _with_flat_contact(K, layout, layout.n_tip * k_n, layout.n_tip * k_t)
-        h = min(p.safety * _verlet_limit(_power_omega(K, m, 200), c, m),
-                ANY_ORIENTATION_MARGIN * h_any)
+        h = min(p.safety * _verlet_limit(w_flat, c, m), ANY_ORIENTATION_MARGIN * h_any)
     return min(h, p.max_substep)
 
 

@@ -74,8 +74,8 @@ O_DAMP, O_DDIR = 15, 16
 N_OUTCOL = 19
 # summary vector returned by advance()
 (S_FX, S_FY, S_FZ, S_MX, S_MY, S_MZ, S_CFX, S_CFY, S_CFZ, S_NSUM, S_CX, S_CY, S_CZ,
- S_NX, S_NY, S_NZ, S_AREA, S_NTIPS, S_PWORK, S_BLOWUP, S_NSUB, S_MAXPEN, S_NCAND) = range(23)
-N_SUMMARY = 23
+ S_NX, S_NY, S_NZ, S_AREA, S_NTIPS, S_PWORK, S_BLOWUP, S_NSUB, S_MAXPEN, S_NCAND, S_PMAX) = range(24)
+N_SUMMARY = 24
 
 # ---------------------------------------------------------------------------------------------
 # contact-law function type (the replaceable component)
@@ -1048,7 +1048,8 @@ def implicit_contact_damping(f, out, owner, n, alpha, corr):
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def contact_summary(out, n, summary):
-    """Patch quantities of the last evaluation: normal-force sum, centroid, mean normal, area."""
+    """Patch quantities of the last evaluation: normal-force sum, centroid, mean normal, area,
+    number of tips in contact, deepest penetration and largest normal stress."""
     nsum = 0.0
     cx = 0.0
     cy = 0.0
@@ -1059,8 +1060,10 @@ def contact_summary(out, n, summary):
     area = 0.0
     cnt = 0.0
     pen = 0.0
+    pmax = 0.0
     for a in range(n):
         if out[a, O_CONTACT] > 0.0:
+            pmax = max(pmax, out[a, O_PRESSURE])
             fn = out[a, O_NORMAL]
             nsum += fn
             cx += fn * out[a, O_POINT]
@@ -1085,6 +1088,7 @@ def contact_summary(out, n, summary):
     summary[S_AREA] = area
     summary[S_NTIPS] = cnt
     summary[S_MAXPEN] = pen
+    summary[S_PMAX] = pmax
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)

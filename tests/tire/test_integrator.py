@@ -237,3 +237,15 @@ def test_implicit_contact_damping_solves_the_trapezoidal_kick():
     untouched = [k for k in range(8) if k not in (2, 5)]
     assert np.array_equal(f[untouched], f0[untouched])
     assert np.allclose(corr, (f - f0).sum(axis=0), rtol=1e-12)
+
+
+def test_substep_analysis_is_cached_per_layout(ltx):
+    """The frequencies behind the substep are cached by the layout's arrays: a second tire of the
+    same parameters gets the same substep without a new Jacobian, and any change of an element
+    value (here the belt's tangential stiffness) is a new analysis."""
+    st._OMEGA_CACHE.clear()
+    h1 = HsstmTire(ltx).h_max
+    assert len(st._OMEGA_CACHE) == 1
+    assert HsstmTire(ltx).h_max == h1 and len(st._OMEGA_CACHE) == 1
+    stiffer = HsstmTire(ltx.replace(k_bt=2.0 * ltx.k_bt))
+    assert len(st._OMEGA_CACHE) == 2 and stiffer.h_max < h1
