@@ -35,6 +35,7 @@ from hsstm_mj.tire.ground_shapes import GroundShape, ground_query_points
 from hsstm_mj.tire.model import HsstmTire
 from hsstm_mj.tire.params import load_tire
 from hsstm_mj.tire.rig import WheelRig, free_rolling_omega
+from hsstm_mj.tire.structure import lateral_factor
 
 SPEED = 10.0
 LOAD = 5000.0
@@ -126,7 +127,7 @@ def kernel_times(tire, rig, repeats: int = 9, number: int = 100) -> dict:
     ns, ne, n = lay.n_seg, lay.n_elm, lay.n_mass
     W = np.empty((sk.N_WORK, ns, ne))
     bfac = np.empty((7, ns, ne))
-    latfac = tire._lateral_factor(DT, nsub)
+    latfac = lateral_factor(lay, h)
 
     def timed(func, *args):
         func(1, *args)

@@ -74,7 +74,6 @@ class HsstmTire(TireModel):
         self.rim_end = (np.zeros(3), np.array([0.0, 1.0, 0.0]))
         self._ready = False
         self.h_max = stable_substep(lay, self.law)
-        self._lat_factors: dict[tuple[int, int], np.ndarray] = {}
         self._nsub: dict[float, int] = {}
         #: per MuJoCo step length: (substeps, lateral-bending factor)
         self._per_dt: dict[float, tuple[int, np.ndarray]] = {}
@@ -123,12 +122,6 @@ class HsstmTire(TireModel):
                          self._out, 0.0)
         self.wrench0[6:] = self.contact_forces().sum(axis=0) if self.summary[sk.S_NTIPS] else 0.0
 
-    def _lateral_factor(self, dt: float, nsub: int) -> np.ndarray:
-        key = (round(dt / nsub * 1e12), nsub)
-        if key not in self._lat_factors:
-            self._lat_factors[key] = lateral_factor(self.layout, dt / nsub)
-        return self._lat_factors[key]
-
     def substeps(self, dt: float) -> int:
         """Substeps used for a MuJoCo step ``dt`` (chosen from the stiffnesses and masses)."""
         n = self._nsub.get(dt)
@@ -145,7 +138,7 @@ class HsstmTire(TireModel):
         per_dt = self._per_dt.get(dt)
         if per_dt is None:
             nsub = self.substeps(dt)
-            per_dt = self._per_dt[dt] = (nsub, self._lateral_factor(dt, nsub))
+            per_dt = self._per_dt[dt] = (nsub, lateral_factor(self.layout, dt / nsub))
         nsub, latfac = per_dt
         gcode, gpar, tarr = self._ground(wheel, terrain)
         sk.advance(self.x, self.v, self.f, self.nrm, self.wrench0, self.tip_state, self.cand,
