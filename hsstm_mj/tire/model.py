@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hsstm_mj.coupling.interface import ContactField, TireModel, TireOutput, WheelState, cross3, \
-    make_output
+from hsstm_mj.coupling.interface import ContactField, TireModel, TireOutput, WheelState, make_output
 from hsstm_mj.errors import InputError, SimulationBlowUp
 from hsstm_mj.tire import structure_numba as sk
 from hsstm_mj.tire.contact_numba import ContactLaw, get_contact_law
@@ -25,6 +24,18 @@ _NO_GROUND = GroundShape.flat(-1.0e6)
 #: ground parameters of a terrain grid (unused by the grid query; read-only)
 _NO_GPAR = np.zeros(1)
 _UP = np.array([0.0, 0.0, 1.0])
+
+
+def _rim_end(wheel: WheelState, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Rim centre and spin axis after ``dt`` at the wheel's constant twist, ``(c + v dt, e_y +
+    (omega x e_y) dt)`` (on Python floats: NumPy's per-element cost dominates 3-vectors)."""
+    cx, cy, cz = np.asarray(wheel.position, dtype=float).tolist()
+    vx, vy, vz = np.asarray(wheel.velocity, dtype=float).tolist()
+    ex, ey, ez = np.asarray(wheel.rotation, dtype=float)[:, 1].tolist()
+    wx, wy, wz = np.asarray(wheel.angular_velocity, dtype=float).tolist()
+    return (np.array([cx + vx * dt, cy + vy * dt, cz + vz * dt]),
+            np.array([ex + (wy * ez - wz * ey) * dt, ey + (wz * ex - wx * ez) * dt,
+                      ez + (wx * ey - wy * ex) * dt]))
 
 
 class HsstmTire(TireModel):
@@ -159,9 +170,7 @@ class HsstmTire(TireModel):
                 f"tire (non-finite or beyond 4 belt radii from the rim) after {nsub} substeps of "
                 f"{dt / nsub:.3g} s; check the stiffness / damping values and the ground")
         self.time += dt
-        y_axis = np.asarray(wheel.rotation, dtype=float)[:, 1]
-        self.rim_end = (np.asarray(wheel.position) + np.asarray(wheel.velocity) * dt,
-                        y_axis + cross3(wheel.angular_velocity, y_axis) * dt)
+        self.rim_end = _rim_end(wheel, dt)
         self.pressure_work += s[sk.S_PWORK]
         self.n_active_tips = int(s[sk.S_NCAND]) * lay.n_tip
         return s

@@ -53,6 +53,7 @@ class WheelRig:
         self.wheel_mass = float(wheel_mass)
         self.damping = float(damping)
         self.spin_inertia = spin_inertia
+        self.camber_rad = float(camber_rad)
         self.R_camber = Rotation.from_rotvec([camber_rad, 0.0, 0.0]).as_matrix()
         self.drive_torque = drive_torque
         self.gravity = gravity
@@ -62,7 +63,9 @@ class WheelRig:
     def wheel_state(self) -> WheelState:
         s = self.state
         ca, sa = np.cos(s.spin_angle), np.sin(s.spin_angle)
-        R = self.R_camber @ np.array([[ca, 0.0, sa], [0.0, 1.0, 0.0], [-sa, 0.0, ca]])
+        R = np.array([[ca, 0.0, sa], [0.0, 1.0, 0.0], [-sa, 0.0, ca]])
+        if self.camber_rad != 0.0:
+            R = self.R_camber @ R
         w = self.R_camber[:, 1] * s.omega
         return WheelState(np.array([s.x, 0.0, s.z]), R, np.array([self.speed, 0.0, s.vz]), w,
                           time=s.t)
