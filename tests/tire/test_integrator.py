@@ -249,3 +249,35 @@ def test_substep_analysis_is_cached_per_layout(ltx):
     assert HsstmTire(ltx).h_max == h1 and len(st._OMEGA_CACHE) == 1
     stiffer = HsstmTire(ltx.replace(k_bt=2.0 * ltx.k_bt))
     assert len(st._OMEGA_CACHE) == 2 and stiffer.h_max < h1
+
+
+def _static_press_fz(p, nsub=None, steps=400):
+    """Vertical force [N] on the LTX's rim held 23 mm down on flat ground (frictionless: one
+    equilibrium), after ``steps`` 1 ms steps."""
+    ground = GroundShape.flat(0.0)
+    w = WheelState(np.array([0.0, 0.0, p.unloaded_radius - 0.023]), np.eye(3), np.zeros(3),
+                   np.zeros(3))
+    t = HsstmTire(p.replace(mu=0.0))
+    if nsub is not None:
+        t._nsub[1e-3] = nsub
+    t.reset(w, ground)
+    for _ in range(steps):
+        out = t.step(w, ground, 1e-3)
+    assert np.all(np.isfinite(t.x))
+    return float(out.force_world[2])
+
+
+def test_heavy_tread_damping_stays_stable_at_the_same_substep(ltx):
+    """Reference: the trapezoidal rule is A-stable for the damping term, so the substep does not
+    depend on the tread damping of a law that reports it (``implicit_damping``). A tread damped
+    100x more than the file's (z = c / (2 m w) = 42 per mass: velocity Verlet would need a
+    substep 60x shorter) stays bounded at the default substep. The static load of the press at the
+    default substep is within 1 % of the value at 8x finer substeps (measured -0.5 %: with
+    theta = 0.6 the discrete equilibrium carries a velocity (h / 2m)(2 theta - 1) f on which the
+    damping acts, see docs/tire_structure.md, "Integration")."""
+    heavy = ltx.replace(c_penalty=100.0 * ltx.c_penalty)
+    assert HsstmTire(heavy).h_max == HsstmTire(ltx).h_max
+    _static_press_fz(heavy)
+    fine = _static_press_fz(ltx, nsub=40)
+    assert fine > 1000.0
+    assert _static_press_fz(ltx) == pytest.approx(fine, rel=0.01)
