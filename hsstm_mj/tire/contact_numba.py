@@ -100,14 +100,17 @@ def write_contact(out, a, fn, f1, f2, t1x, t1y, t1z, t2x, t2y, t2z, nx, ny, nz, 
 
 
 @njit(cache=True, inline="always")
-def write_damping(out, a, c, dx, dy, dz):
-    """Report the viscous part ``-c (d . v_tip) d`` of the tip's force: coefficient ``c`` [N s/m]
-    and unit direction ``d``. The structure then integrates it implicitly (trapezoidal, second
-    order, no damping limit on the substep: ``structure_numba.implicit_contact_damping``)."""
+def write_damping(out, a, c, dx, dy, dz, floor):
+    """Report the viscous part ``-c (d . v_tip) d`` of the tip's force: coefficient ``c`` [N s/m],
+    unit direction ``d`` and ``floor`` [N], the most the force along ``d`` can fall before the law
+    clips it (a penalty law: its normal force). The structure then integrates it implicitly
+    (trapezoidal, second order, no damping limit on the substep:
+    ``structure_numba.implicit_contact_damping``)."""
     out[a, sk.O_DAMP] = c
     out[a, sk.O_DDIR] = dx
     out[a, sk.O_DDIR + 1] = dy
     out[a, sk.O_DDIR + 2] = dz
+    out[a, sk.O_DFLOOR] = floor
 
 
 @njit(sk.CONTACT_LAW_SIG, cache=True)
@@ -170,7 +173,7 @@ def rigid_bristle_coulomb(tips, rows, state, lpar, gcode, gpar, terrain, dt, out
         state[r, 3] = 1.0
         write_contact(out, a, fn, f1, f2, t1x, t1y, t1z, t2x, t2y, t2z, nx, ny, nz,
                       tips[a, sk.T_AREA], gap, state[r, 0], state[r, 1], state[r, 2])
-        write_damping(out, a, lpar[L_CPEN] * tips[a, sk.T_AREA], nx, ny, nz)
+        write_damping(out, a, lpar[L_CPEN] * tips[a, sk.T_AREA], nx, ny, nz, fn)
 
 
 @njit(sk.CONTACT_LAW_SIG, cache=True)
@@ -208,7 +211,7 @@ def rigid_viscous_coulomb(tips, rows, state, lpar, gcode, gpar, terrain, dt, out
         f2 = sc * v2
         write_contact(out, a, fn, f1, f2, t1x, t1y, t1z, t2x, t2y, t2z, nx, ny, nz,
                       tips[a, sk.T_AREA], gap, px - gap * nx, py - gap * ny, pz - gap * nz)
-        write_damping(out, a, lpar[L_CPEN] * tips[a, sk.T_AREA], nx, ny, nz)
+        write_damping(out, a, lpar[L_CPEN] * tips[a, sk.T_AREA], nx, ny, nz, fn)
 
 
 def pack_rigid(params) -> np.ndarray:

@@ -31,7 +31,7 @@ def normal_and_basis(tips, lpar):
 
 def write_contact_rows(out, on, fn, f1, f2, t1, t2, n, area, point, damping):
     """NumPy twin of ``contact_numba.write_contact`` (and ``write_damping``: coefficient
-    ``damping`` [N s/m] along ``n``) for the rows ``on`` in contact."""
+    ``damping`` [N s/m] along ``n``, floor the normal force) for the rows ``on`` in contact."""
     force = fn[:, None] * n + f1[:, None] * t1 + f2[:, None] * t2
     out[on, 0:3] = force[on]
     out[on, sk.O_NORMAL] = fn[on]
@@ -43,6 +43,7 @@ def write_contact_rows(out, on, fn, f1, f2, t1, t2, n, area, point, damping):
     out[on, sk.O_GNORMAL:sk.O_GNORMAL + 3] = n[on]
     out[on, sk.O_DAMP] = damping[on]
     out[on, sk.O_DDIR:sk.O_DDIR + 3] = n[on]
+    out[on, sk.O_DFLOOR] = fn[on]
 
 
 def rigid_bristle_coulomb(tips, rows, state, lpar):

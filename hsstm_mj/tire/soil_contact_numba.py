@@ -754,6 +754,7 @@ def soil_tip_contact(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
         if v_down > 0.0:          # reported for the structure's implicit damping (write_damping)
             out[a, sk.O_DAMP] = c_ng * tw[a, C_SW] * cell
             out[a, sk.O_DDIR + 2] = 1.0
+            out[a, sk.O_DFLOOR] = damp * tw[a, C_SW] * cell     # one-sided: down to none
         out[a, 0] = -fn_all * tips[a, sk.T_ER] + f1 * tips[a, sk.T_ET] + f2 * tips[a, sk.T_EY]
         out[a, 1] = -fn_all * tips[a, sk.T_ER + 1] + f1 * tips[a, sk.T_ET + 1] \
             + f2 * tips[a, sk.T_EY + 1]

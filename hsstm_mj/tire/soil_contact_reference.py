@@ -199,6 +199,7 @@ def soil_tip_contact(tips, rows, state, lpar, terrain, dt):
     np.add.at(out[:, sk.O_SHEAR1], a_l, f1)
     np.add.at(out[:, sk.O_SHEAR2], a_l, f2)
     np.add.at(out[:, sk.O_DAMP], a_l, c_tip)
+    np.add.at(out[:, sk.O_DFLOOR], a_l, R.damping_stress(soil, -tips[a_l, 5]) * w * cell)
     out[out[:, sk.O_DAMP] > 0.0, sk.O_DDIR + 2] = 1.0
     np.add.at(out[:, sk.O_POINT:sk.O_POINT + 3], a_l,
               fnm[:, None] * np.column_stack((xs, ys, zb[nd])))

@@ -68,10 +68,12 @@ N_TIPCOL = 24
 # contact-law output columns
 O_FORCE, O_NORMAL, O_PRESSURE, O_SHEAR1, O_SHEAR2, O_GAP, O_CONTACT, O_POINT, O_GNORMAL = \
     0, 3, 4, 5, 6, 7, 8, 9, 12
-#: viscous part of the tip force, ``-c (d . v_tip) d``: coefficient ``c`` [N s/m] and unit direction
-#: ``d``; the structure integrates it implicitly (:func:`implicit_contact_damping`)
-O_DAMP, O_DDIR = 15, 16
-N_OUTCOL = 19
+#: viscous part of the tip force, ``-c (d . v_tip) d``: coefficient ``c`` [N s/m], unit direction
+#: ``d`` and floor [N] (the most the tip's force along ``d`` can fall before the law clips it:
+#: the normal force of a penalty law, the viscous force of a one-sided damper); the structure
+#: integrates it implicitly (:func:`implicit_contact_damping`)
+O_DAMP, O_DDIR, O_DFLOOR = 15, 16, 19
+N_OUTCOL = 20
 # summary vector returned by advance()
 (S_FX, S_FY, S_FZ, S_MX, S_MY, S_MZ, S_CFX, S_CFY, S_CFZ, S_NSUM, S_CX, S_CY, S_CZ,
  S_NX, S_NY, S_NZ, S_AREA, S_NTIPS, S_PWORK, S_BLOWUP, S_NSUB, S_MAXPEN, S_NCAND, S_PMAX) = range(24)
@@ -979,7 +981,7 @@ def apply_contact(f, out, owner, n, summary, weight):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def implicit_contact_damping(f, out, owner, n, alpha, corr):
+def implicit_contact_damping(f, out, owner, n, alpha, corr, active):
     """Second half kick's tread damping at the end-of-substep velocity (trapezoidal damping).
 
     The law evaluated its viscous force ``-c_q (d_q . v) d_q`` (columns ``O_DAMP``, ``O_DDIR``)
@@ -989,8 +991,13 @@ def implicit_contact_damping(f, out, owner, n, alpha, corr):
     ``f`` is overwritten with it, so that the kick and the next substep's first half kick
     (first-same-as-last) see the damping at the velocity it acts on. Velocity Verlet with the
     damping at ``v*`` is first order in it and stable only for ``h < (2 / w)(sqrt(1 + z^2) - z)``;
-    trapezoidal damping is second order and needs no damping margin. ``corr`` (3,) receives the
-    change of the total contact force.
+    trapezoidal damping is second order and needs no damping margin.
+
+    The law clips its force (a penalty contact does not pull, a one-sided damper does not push
+    back): a tip whose force along ``d_q`` would fall by more than its floor ``O_DFLOOR`` is taken
+    out of ``C_k`` and its force along ``d_q`` falls by the floor instead (active set, at most
+    ``n_tip`` passes). ``corr`` (3,) receives the change of the total contact force; ``active``
+    (n,) is a work array.
     """
     corr[0] = 0.0
     corr[1] = 0.0
@@ -998,26 +1005,49 @@ def implicit_contact_damping(f, out, owner, n, alpha, corr):
     a = 0
     while a < n:
         k = owner[a]
-        c00 = 0.0
-        c01 = 0.0
-        c02 = 0.0
-        c11 = 0.0
-        c12 = 0.0
-        c22 = 0.0
+        start = a
+        any_damped = False
         while a < n and owner[a] == k:
-            cq = out[a, O_DAMP]
-            if cq > 0.0:
-                dx = out[a, O_DDIR]
-                dy = out[a, O_DDIR + 1]
-                dz = out[a, O_DDIR + 2]
-                c00 += cq * dx * dx
-                c01 += cq * dx * dy
-                c02 += cq * dx * dz
-                c11 += cq * dy * dy
-                c12 += cq * dy * dz
-                c22 += cq * dz * dz
+            active[a] = out[a, O_DAMP] > 0.0
+            any_damped = any_damped or active[a]
             a += 1
-        if c00 + c11 + c22 > 0.0:
+        if not any_damped:
+            continue
+        fx = f[k, 0]
+        fy = f[k, 1]
+        fz = f[k, 2]
+        gx = fx
+        gy = fy
+        gz = fz
+        for _ in range(a - start):
+            # C over the active tips; the clipped ones lose their floor along d
+            c00 = 0.0
+            c01 = 0.0
+            c02 = 0.0
+            c11 = 0.0
+            c12 = 0.0
+            c22 = 0.0
+            rx = fx
+            ry = fy
+            rz = fz
+            for q in range(start, a):
+                cq = out[q, O_DAMP]
+                if cq > 0.0:
+                    dx = out[q, O_DDIR]
+                    dy = out[q, O_DDIR + 1]
+                    dz = out[q, O_DDIR + 2]
+                    if active[q]:
+                        c00 += cq * dx * dx
+                        c01 += cq * dx * dy
+                        c02 += cq * dx * dz
+                        c11 += cq * dy * dy
+                        c12 += cq * dy * dz
+                        c22 += cq * dz * dz
+                    else:
+                        fl = out[q, O_DFLOOR]
+                        rx -= fl * dx
+                        ry -= fl * dy
+                        rz -= fl * dz
             a00 = 1.0 + alpha * c00
             a01 = alpha * c01
             a02 = alpha * c02
@@ -1032,18 +1062,25 @@ def implicit_contact_damping(f, out, owner, n, alpha, corr):
             i12 = a01 * a02 - a00 * a12
             i22 = a00 * a11 - a01 * a01
             det = a00 * i00 + a01 * i01 + a02 * i02
-            fx = f[k, 0]
-            fy = f[k, 1]
-            fz = f[k, 2]
-            gx = (i00 * fx + i01 * fy + i02 * fz) / det
-            gy = (i01 * fx + i11 * fy + i12 * fz) / det
-            gz = (i02 * fx + i12 * fy + i22 * fz) / det
-            corr[0] += gx - fx
-            corr[1] += gy - fy
-            corr[2] += gz - fz
-            f[k, 0] = gx
-            f[k, 1] = gy
-            f[k, 2] = gz
+            gx = (i00 * rx + i01 * ry + i02 * rz) / det
+            gy = (i01 * rx + i11 * ry + i12 * rz) / det
+            gz = (i02 * rx + i12 * ry + i22 * rz) / det
+            clipped = False
+            for q in range(start, a):
+                if active[q]:
+                    dv = alpha * (out[q, O_DDIR] * gx + out[q, O_DDIR + 1] * gy
+                                  + out[q, O_DDIR + 2] * gz)
+                    if out[q, O_DAMP] * dv > out[q, O_DFLOOR]:
+                        active[q] = False
+                        clipped = True
+            if not clipped:
+                break
+        corr[0] += gx - fx
+        corr[1] += gy - fy
+        corr[2] += gz - fz
+        f[k, 0] = gx
+        f[k, 1] = gy
+        f[k, 2] = gz
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -1157,6 +1194,7 @@ def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth
     er = np.empty((ns, 3))
     wrench = np.empty(6)
     dcorr = np.zeros(3)
+    dactive = np.empty(tips.shape[0], dtype=np.bool_)
     R = np.empty((3, 3))
     c = np.empty(3)
     for q in range(3):
@@ -1202,7 +1240,7 @@ def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth
         for q in range(6):
             summary[S_FX + q] += wlast * wrench[q]
         if n > 0:
-            implicit_contact_damping(f, out, owner, n, 0.5 * h * im, dcorr)
+            implicit_contact_damping(f, out, owner, n, 0.5 * h * im, dcorr, dactive)
             for q in range(3):
                 summary[S_CFX + q] += wlast * dcorr[q]
         # second half kick

@@ -132,7 +132,7 @@ def lugre_brush(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
         write_contact(out, a, fn, f1, f2, t1x, t1y, t1z, t2x, t2y, t2z, nx, ny, nz,
                       tips[a, sk.T_AREA], gap, tips[a, 0] - gap * nx, tips[a, 1] - gap * ny,
                       tips[a, 2] - gap * nz)
-        write_damping(out, a, lpar[LG_CPEN] * tips[a, sk.T_AREA], nx, ny, nz)
+        write_damping(out, a, lpar[LG_CPEN] * tips[a, sk.T_AREA], nx, ny, nz, fn)
 
 
 #: Stribeck parameters used when none are given: the fit of the brush to the TVD3 reference tyre's

@@ -81,8 +81,8 @@ def test_drawbar_pull_ranks_hard_medium_soft_and_levels_off(drawbar):
     """Figure 59: at each slip DP/W ranks hard > medium > soft (margins > 0.05 W), and on each soil
     it rises with slip towards a plateau: the gain per unit slip from 20 to 40 % is less than a fifth
     of the gain from 5 to 20 %, and not negative beyond the noise of the steady means (0.3 % of the
-    load: the hard soil's plateau is reached by 20 %, DP(40 %) - DP(20 %) = -0.0009 W in this short
-    run, 0.000 W in the full-length table of docs/hsstm_soil.md)."""
+    load: the hard soil's plateau is reached by 20 %, DP(40 %) - DP(20 %) = -0.001 W in the
+    full-length table of docs/hsstm_soil.md and about as much in this short run)."""
     for slip in (0.05, 0.2, 0.4):
         soft, med, hard = (drawbar[(s, slip)]["drawbar_pull_coefficient"] for s in SOILS)
         assert hard > med + 0.05 and med > soft + 0.05, slip

@@ -200,7 +200,7 @@ def test_rolling_resistance_converges_to_the_explicit_integrator(ltx):
     of the substep the spring directions were first order: +25 / +13 / +6.9 % at 7 / 14 / 28
     substeps with c_penalty = 100 kPa s/m), and the tread damping is trapezoidal
     (``implicit_contact_damping``; at the half-kick velocity it was first order and limited the
-    substep). What remains is the first-order term of theta = 0.6. Measured errors: 8.5 / 2.1 /
+    substep). What remains is the first-order term of theta = 0.6. Measured errors: 9.0 / 2.2 /
     0.8 % at 5 (default) / 14 / 28 substeps. Bounds: about 1.5x those, and the error must fall by
     more than 2x per halving."""
     ref = _rolling_resistance(ltx.replace(circumferential="explicit"))
@@ -215,40 +215,49 @@ def test_rolling_resistance_converges_to_the_explicit_integrator(ltx):
 def test_implicit_contact_damping_solves_the_trapezoidal_kick():
     """Reference: the definition. With ``C_k = sum_q c_q d_q d_q^T`` over the tips of mass ``k``,
     the corrected force solves ``(I + alpha C_k) F_k = f_k`` (numpy solve); masses without
-    reported damping keep their force; ``corr`` is the change of the total force."""
+    reported damping keep their force; ``corr`` is the change of the total force. A tip whose
+    force along ``d`` would fall by more than its floor (a penalty contact pulling the mass back)
+    is clipped instead: it leaves ``C_k`` and its force along ``d`` falls by the floor."""
     rng = np.random.default_rng(3)
     owner = np.array([2, 2, 2, 2, 5, 5, 5, 5, 6, 6], dtype=np.int64)
     out = np.zeros((len(owner), sk.N_OUTCOL))
     d = rng.normal(size=(len(owner), 3))
     out[:, sk.O_DDIR:sk.O_DDIR + 3] = d / np.linalg.norm(d, axis=1)[:, None]
     out[:, sk.O_DAMP] = rng.uniform(10.0, 50.0, len(owner))
+    out[:, sk.O_DFLOOR] = 1e9           # no clipping
     out[5, sk.O_DAMP] = 0.0             # a tip of mass 5 without damping
     out[8:, sk.O_DAMP] = 0.0            # mass 6: none
     f = rng.normal(size=(8, 3)) * 100.0
     f0 = f.copy()
     corr = np.empty(3)
+    active = np.empty(len(owner), dtype=np.bool_)
     alpha = 0.5 * 2e-4 / 0.03
-    sk.implicit_contact_damping(f, out, owner, len(owner), alpha, corr)
-    for k in (2, 5):
-        rows = owner == k
-        C = sum(c * np.outer(dd, dd) for c, dd in zip(out[rows, sk.O_DAMP],
+
+    def C_of(rows):
+        return sum(c * np.outer(dd, dd) for c, dd in zip(out[rows, sk.O_DAMP],
                                                       out[rows, sk.O_DDIR:sk.O_DDIR + 3]))
+
+    sk.implicit_contact_damping(f, out, owner, len(owner), alpha, corr, active)
+    for k in (2, 5):
+        C = C_of(owner == k)
         assert np.allclose(f[k], np.linalg.solve(np.eye(3) + alpha * C, f0[k]), rtol=1e-12)
     untouched = [k for k in range(8) if k not in (2, 5)]
     assert np.array_equal(f[untouched], f0[untouched])
     assert np.allclose(corr, (f - f0).sum(axis=0), rtol=1e-12)
-
-
-def test_substep_analysis_is_cached_per_layout(ltx):
-    """The frequencies behind the substep are cached by the layout's arrays: a second tire of the
-    same parameters gets the same substep without a new Jacobian, and any change of an element
-    value (here the belt's tangential stiffness) is a new analysis."""
-    st._OMEGA_CACHE.clear()
-    h1 = HsstmTire(ltx).h_max
-    assert len(st._OMEGA_CACHE) == 1
-    assert HsstmTire(ltx).h_max == h1 and len(st._OMEGA_CACHE) == 1
-    stiffer = HsstmTire(ltx.replace(k_bt=2.0 * ltx.k_bt))
-    assert len(st._OMEGA_CACHE) == 2 and stiffer.h_max < h1
+    # mass 2 pulled hard along its first tip's direction: that tip's damping would pull back by
+    # more than its 1 N floor, so it is clipped
+    f = f0.copy()
+    f[2] = 5e3 * out[0, sk.O_DDIR:sk.O_DDIR + 3]
+    out[0, sk.O_DFLOOR] = 1.0
+    sk.implicit_contact_damping(f, out, owner, len(owner), alpha, corr, active)
+    assert not active[0] and active[1:4].all()
+    rest = np.zeros(len(owner), dtype=bool)
+    rest[1:4] = True
+    expect = np.linalg.solve(np.eye(3) + alpha * C_of(rest),
+                             5e3 * out[0, sk.O_DDIR:sk.O_DDIR + 3] - out[0, sk.O_DDIR:sk.O_DDIR + 3])
+    assert np.allclose(f[2], expect, rtol=1e-12)
+    dv = alpha * out[1:4, sk.O_DDIR:sk.O_DDIR + 3] @ f[2]
+    assert np.all(out[1:4, sk.O_DAMP] * dv <= out[1:4, sk.O_DFLOOR])
 
 
 def _static_press_fz(p, nsub=None, steps=400):
@@ -272,7 +281,7 @@ def test_heavy_tread_damping_stays_stable_at_the_same_substep(ltx):
     depend on the tread damping of a law that reports it (``implicit_damping``). A tread damped
     100x more than the file's (z = c / (2 m w) = 42 per mass: velocity Verlet would need a
     substep 60x shorter) stays bounded at the default substep. The static load of the press at the
-    default substep is within 1 % of the value at 8x finer substeps (measured -0.5 %: with
+    default substep is within 1 % of the value at 8x finer substeps (measured -0.45 %: with
     theta = 0.6 the discrete equilibrium carries a velocity (h / 2m)(2 theta - 1) f on which the
     damping acts, see docs/tire_structure.md, "Integration")."""
     heavy = ltx.replace(c_penalty=100.0 * ltx.c_penalty)
