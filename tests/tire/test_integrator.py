@@ -290,3 +290,16 @@ def test_heavy_tread_damping_stays_stable_at_the_same_substep(ltx):
     fine = _static_press_fz(ltx, nsub=40)
     assert fine > 1000.0
     assert _static_press_fz(ltx) == pytest.approx(fine, rel=0.01)
+
+
+def test_substep_analysis_is_cached_per_layout(ltx):
+    """The frequencies behind the substep are cached by the layout's arrays: a second tire of the
+    same parameters gets the same substep without a new Jacobian, and any change of an element
+    value (here the belt's tangential stiffness) is a new analysis."""
+    st._OMEGA_CACHE.clear()
+    h1 = HsstmTire(ltx).h_max
+    assert len(st._OMEGA_CACHE) == 1
+    assert HsstmTire(ltx).h_max == h1 and len(st._OMEGA_CACHE) == 1
+    stiffer = HsstmTire(ltx.replace(k_bt=2.0 * ltx.k_bt))
+    assert len(st._OMEGA_CACHE) == 2 and stiffer.h_max < h1
+
