@@ -67,11 +67,13 @@ def _rolling_rig(params, load=LOAD, law=None):
 
 
 @njit
-def _loop_stiff(n, x, v, x0, v0, h, theta, LI, LF, ylat, c, R, vc, w, latfac, bfac, W):
+def _loop_stiff(n, x, v, x0, v0, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, bfac,
+                beltfac, W, Rm, et, er):
     for _ in range(n):
         x[:] = x0
         v[:] = v0
-        sk.implicit_stiff(x, v, h, theta, LI, LF, ylat, c, R, vc, w, latfac, bfac, W)
+        sk.implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, bfac,
+                          beltfac, W, Rm, et, er)
 
 
 @njit
@@ -136,8 +138,12 @@ def kernel_times(tire, rig, repeats: int = 9, number: int = 100) -> dict:
     t = {}
     restore = timed(_loop_restore, x, v, x0, v0)
     if not lay.LI[sk.I_EXPLICIT]:
+        beltfac = np.empty((sk.N_BELT_FACTOR, ne))
+        sk.belt_factor(lay.LF, ne, h, lay.LF[sk.F_THETA], beltfac)
         t["implicit_stiff"] = max(timed(_loop_stiff, x, v, x0, v0, h, lay.LF[sk.F_THETA], lay.LI,
-                                        lay.LF, lay.ylat, c, R, vc, om, latfac, bfac, W)
+                                        lay.LF, lay.cth, lay.sth, lay.ylat, c, R, vc, om, latfac,
+                                        bfac, beltfac, W, np.empty((3, 3)), np.empty((ns, 3)),
+                                        np.empty((ns, 3)))
                                   - restore, 0.0)
     x[:] = x0
     v[:] = v0

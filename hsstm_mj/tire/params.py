@@ -150,7 +150,9 @@ PARAMETERS: dict[str, _Spec] = {
                  default=0.8, si="-"),
     "max_substep": _p("integration", "time", 0.0, 0.1, True, False, required=False,
                       default=0.002, si="s"),
-    "theta": _p("integration", "dimensionless", 0.5, 1.0, required=False, default=0.6, si="-"),
+    # theta >= 0.55: with theta = 1/2 the belt's approximate factorisation is weakly unstable
+    # (an undamped tire's energy grows after ~1.5 s; docs/tire_structure.md, "Integration")
+    "theta": _p("integration", "dimensionless", 0.55, 1.0, required=False, default=0.6, si="-"),
     "gravity": _p("integration", "acceleration", 0.0, 100.0, required=False, default=9.81,
                   si="m/s^2"),
 }

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.sparse.linalg import eigs
 
 from hsstm_mj.errors import InputError
 from hsstm_mj.tire import structure_numba as sk
@@ -173,14 +174,14 @@ def build_layout(p: TireParams, *, explicit_circumferential: bool | None = None)
 def explicit_stiffness_bound(layout: TireLayout, contact_law) -> tuple[float, float, dict]:
     """Gershgorin bounds of the explicit part, per mass: stiffness [N/m] and damping [N s/m].
 
-    Damping: sidewall plus two belt elements, plus the tread penalty damping ``n_tip c_penalty A``
-    unless the law's viscous force is integrated implicitly (``ContactLaw.implicit_damping``).
+    Damping: sidewall, plus the tread penalty damping ``n_tip c_penalty A`` unless the law's
+    viscous force is integrated implicitly (``ContactLaw.implicit_damping``).
     Row sums of the element stiffness matrices touching the most loaded mass (an edge mass):
-    sidewall ``max(k_r, k_t, k_l)``; two belt elements ``4 max(k_bt, k_bl, k_br)``; hoop-tension
-    geometric stiffness ``4 T / L``; pressure follower ``F_p (2 / L + 1 / dy)``; tips ``n_tip`` x the
-    law's tangent bound; with the explicit treatment also the circumferential springs
-    ``4 EA_s / L0``, the bending ``16 k_b / L^2`` and the lateral bending ``16 K_l`` (otherwise all
-    three are implicit). Returns ``(k, c, parts)``.
+    sidewall ``max(k_r, k_t, k_l)``; hoop-tension geometric stiffness ``4 T / L``; pressure
+    follower ``F_p (2 / L + 1 / dy)``; tips ``n_tip`` x the law's tangent bound; with the explicit
+    treatment also two belt elements ``4 max(k_bt, k_bl, k_br)`` (with their damping), the
+    circumferential springs ``4 EA_s / L0``, the bending ``16 k_b / L^2`` and the lateral bending
+    ``16 K_l`` (otherwise all four are implicit). Returns ``(k, c, parts)``.
     """
     p = layout.params
     LF = layout.LF
@@ -192,27 +193,27 @@ def explicit_stiffness_bound(layout: TireLayout, contact_law) -> tuple[float, fl
         k_side = max(k_side, float(slopes.max()) * LF[sk.F_TABSCALE])
     parts = {
         "sidewall": k_side,
-        "belt": 4.0 * max(LF[sk.F_KBT], LF[sk.F_KBL], LF[sk.F_KBR]),
         "hoop tension": 4.0 * tension / lc,
         "pressure": LF[sk.F_PFORCE] * (2.0 / lc + 1.0 / LF[sk.F_DY]),
         "tread contact": layout.n_tip * contact_law.max_stiffness(p, LF[sk.F_TIPAREA]),
     }
     if layout.LI[sk.I_EXPLICIT]:
+        parts["belt (explicit)"] = 4.0 * max(LF[sk.F_KBT], LF[sk.F_KBL], LF[sk.F_KBR])
         parts["circumferential (explicit)"] = 4.0 * LF[sk.F_KEXT]
         parts["bending (explicit)"] = 16.0 * LF[sk.F_KBEND] / lc ** 2
         parts["lateral bending (explicit)"] = 16.0 * LF[sk.F_KLAT]
-    damp = (max(LF[sk.F_CSR], LF[sk.F_CST], LF[sk.F_CSL])
-            + 4.0 * max(LF[sk.F_CBT], LF[sk.F_CBL], LF[sk.F_CBR]))
+    damp = max(LF[sk.F_CSR], LF[sk.F_CST], LF[sk.F_CSL])
     if not contact_law.implicit_damping:
         damp += layout.n_tip * p.c_penalty * LF[sk.F_TIPAREA]
     if layout.LI[sk.I_EXPLICIT]:
-        damp += 4.0 * LF[sk.F_CEXT] + 16.0 * LF[sk.F_CLAT] + 16.0 * LF[sk.F_CBEND] / lc ** 2
+        damp += (4.0 * max(LF[sk.F_CBT], LF[sk.F_CBL], LF[sk.F_CBR]) + 4.0 * LF[sk.F_CEXT]
+                 + 16.0 * LF[sk.F_CLAT] + 16.0 * LF[sk.F_CBEND] / lc ** 2)
     return float(sum(parts.values())), float(damp), parts
 
 
 def _explicit_stiffness_matrix(layout: TireLayout) -> np.ndarray:
-    """``K = -dF/dx`` (3N x 3N) of the explicit forces (no contact, circumferential springs and
-    lateral bending implicit) about the inflated reference shape
+    """``K = -dF/dx`` (3N x 3N) of the explicit forces (no contact; circumferential springs,
+    bending families and belt elements implicit) about the inflated reference shape
     (:func:`hsstm_mj.tire.structure_numba.force_jacobian`)."""
     from hsstm_mj.tire.contact_numba import get_contact_law
     from hsstm_mj.tire.ground_shapes import GroundShape, resolve_ground
@@ -245,16 +246,14 @@ def _with_flat_contact(K: np.ndarray, layout: TireLayout, k_n: float, k_t: float
     return out
 
 
-def _power_omega(K: np.ndarray, mass: float, n_iter: int) -> float:
-    """``sqrt`` of the dominant eigenvalue of ``K / m`` by power iteration [rad/s]."""
-    A = K / mass
-    vec = np.random.default_rng(0).normal(size=K.shape[0])
-    lam = 0.0
-    for _ in range(n_iter):
-        vec = A @ vec
-        lam = float(np.linalg.norm(vec))
-        vec /= lam
-    return math.sqrt(lam)
+def _largest_omega(K: np.ndarray, mass: float) -> float:
+    """``sqrt`` of the largest eigenvalue magnitude of ``K / m`` [rad/s] (ARPACK, fixed start
+    vector; to round-off of the dense eigenvalues: the power iteration used before converged from
+    below, 0.1 % short after 200 iterations once the belt left the explicit part, and an
+    underestimate makes the substep too long)."""
+    start = np.random.default_rng(0).normal(size=K.shape[0])
+    lam = eigs(K / mass, k=1, which="LM", v0=start, tol=1e-10, return_eigenvectors=False)
+    return math.sqrt(abs(complex(lam[0])))
 
 
 #: frequencies [rad/s] of layouts analysed in this process, keyed by the layout's arrays and the
@@ -264,36 +263,35 @@ _OMEGA_CACHE: dict[tuple, tuple[float, float | None]] = {}
 _OMEGA_CACHE_SIZE = 256
 
 
-def _structure_omegas(layout: TireLayout, contact: tuple[float, float] | None,
-                      n_iter: int = 200) -> tuple[float, float | None]:
+def _structure_omegas(layout: TireLayout, contact: tuple[float, float] | None
+                      ) -> tuple[float, float | None]:
     """``(w_s, w_flat)``: the explicit structure's largest frequency, and with the flat contact
     ``contact = (k_n, k_t)`` of every mass (``None`` without), from one Jacobian; cached."""
     key = (layout.LI.tobytes(), layout.LF.tobytes(), layout.tab.tobytes(),
-           layout.tip_off.tobytes(), contact, n_iter)
+           layout.tip_off.tobytes(), contact)
     hit = _OMEGA_CACHE.get(key)
     if hit is not None:
         return hit
     K = _explicit_stiffness_matrix(layout)
-    w_s = _power_omega(K, layout.mass, n_iter)
-    w_flat = None if contact is None else _power_omega(_with_flat_contact(K, layout, *contact),
-                                                       layout.mass, n_iter)
+    w_s = _largest_omega(K, layout.mass)
+    w_flat = None if contact is None else _largest_omega(_with_flat_contact(K, layout, *contact),
+                                                         layout.mass)
     if len(_OMEGA_CACHE) >= _OMEGA_CACHE_SIZE:
         del _OMEGA_CACHE[next(iter(_OMEGA_CACHE))]
     _OMEGA_CACHE[key] = (w_s, w_flat)
     return w_s, w_flat
 
 
-def explicit_omega_max(layout: TireLayout, n_iter: int = 200,
-                       contact: tuple[float, float] | None = None) -> float:
-    """Largest angular frequency [rad/s] of the explicit structural part, by power iteration.
+def explicit_omega_max(layout: TireLayout, contact: tuple[float, float] | None = None) -> float:
+    """Largest angular frequency [rad/s] of the explicit structural part.
 
-    The explicit forces (no contact, circumferential springs and lateral bending implicit) are
-    linearised about the inflated reference shape and the dominant eigenvalue of ``K / m`` is
-    iterated. ``contact = (k_normal, k_tangential)`` [N/m per mass] adds the tread contact of
+    The explicit forces (no contact; circumferential springs, bending families and belt elements
+    implicit) are linearised about the inflated reference shape and the dominant eigenvalue of
+    ``K / m`` is found (:func:`_largest_omega`). ``contact = (k_normal, k_tangential)`` [N/m per mass] adds the tread contact of
     every mass at once, ground normal along the mass's radial direction (flat ground under each
     mass): ``k_n e_r e_r^T + k_t (I - e_r e_r^T)``.
     """
-    w_s, w_flat = _structure_omegas(layout, contact, n_iter)
+    w_s, w_flat = _structure_omegas(layout, contact)
     return w_s if contact is None else w_flat
 
 

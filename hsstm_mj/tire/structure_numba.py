@@ -24,10 +24,11 @@ Elements (docs/tire_structure.md lists the equations with numbers):
 - gravity, SPEC (102).
 
 Integration (:func:`advance`): Strang splitting of one substep ``h``: half kick with the explicit
-forces; the *stiff* part (circumferential springs, in-plane and lateral bending, drift) by the
-linearised implicit theta-method, each family condensed onto its elements (cyclic tridiagonal /
-pentadiagonal systems per strip); half kick with the explicit forces at the new positions. The
-explicit forces are evaluated once per substep (first-same-as-last).
+forces; the *stiff* part (circumferential springs, in-plane and lateral bending, belt elements,
+drift) by the linearised implicit theta-method, each strip family condensed onto its elements
+(cyclic tridiagonal / pentadiagonal systems per strip) and the belt elements by approximate
+factorisation (per-segment chains, :func:`implicit_stiff`); half kick with the explicit forces at
+the new positions. The explicit forces are evaluated once per substep (first-same-as-last).
 """
 from __future__ import annotations
 
@@ -171,6 +172,12 @@ def segment_frames(R, cth, sth, et, er):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _segment_frame(et, er, i):
+    """``e_t`` and ``e_r`` of segment ``i`` as six scalars (rows of :func:`segment_frames`)."""
+    return et[i, 0], et[i, 1], et[i, 2], er[i, 0], er[i, 1], er[i, 2]
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def radial_table_force(tab, ntab, delta, rate, vblend):
     """Sidewall radial force per unit length from the tables (SPEC 3.4), blended by the rate.
 
@@ -276,11 +283,11 @@ def explicit_forces(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, 
                     include_axial, wrench):
     """Structural forces on every mass; the stiff circumferential part only with ``include_axial``.
 
-    Implements SPEC (93)-(100) (sidewalls, belt), the bending elements, SPEC (48) (pressure, along
-    the current normal, also written to ``nrm``), SPEC (102) (gravity) and the hoop pre-tension of
-    the strips; with ``include_axial`` also the full circumferential springs instead of the
-    pre-tension, the in-plane bending and the lateral bending (otherwise these are integrated
-    implicitly, :func:`implicit_stiff`).
+    Implements SPEC (93)-(96) (sidewalls), SPEC (48) (pressure, along the current normal, also
+    written to ``nrm``), SPEC (102) (gravity) and the hoop pre-tension of the strips; with
+    ``include_axial`` also the full circumferential springs instead of the pre-tension, the
+    in-plane bending, the lateral bending and the belt elements SPEC (97)-(100) (otherwise these
+    are integrated implicitly, :func:`implicit_stiff`).
     (The spring force ``k (L - L0)`` of a strip is split into the constant pre-tension
     ``T_ref = k (L_ref - L0)`` of the inflated reference state, evaluated here with the pressure it
     balances, both follower forces, and the stiff increment ``k (L - L_ref)``, integrated
@@ -408,12 +415,7 @@ def explicit_forces(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, 
     wy = w[1]
     wz = w[2]
     for i in range(ns):
-        etx = et[i, 0]
-        ety = et[i, 1]
-        etz = et[i, 2]
-        erx = er[i, 0]
-        ery = er[i, 1]
-        erz = er[i, 2]
+        etx, ety, etz, erx, ery, erz = _segment_frame(et, er, i)
         # sidewalls (93)-(96): the two edge masses of segment i to their rim points
         for side in range(2):
             j = 0 if side == 0 else ne - 1
@@ -462,8 +464,8 @@ def explicit_forces(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, 
             wrench[4] += my
             wrench[5] += mz
             energy += 0.5 * (kst * d_t * d_t + ksl * d_y * d_y + ksr * delta * delta)
-        # belt (97)-(100): lateral neighbours (i, j) -> (i, j + 1)
-        for j in range(ne - 1):
+        # belt (97)-(100): lateral neighbours (i, j) -> (i, j + 1); implicit otherwise
+        for j in range(ne - 1 if include_axial else 0):
             k1 = i * ne + j
             k2 = k1 + 1
             dx, dy, dz = _diff(x, k1, k2)
@@ -541,16 +543,47 @@ def lateral_bending_forces(x, v, f, LI, LF, ylat, c, R, vc, w):
     return energy
 
 
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _plane3(W, p, i, j):
+    """The 3-vector stored in work planes ``p, p + 1, p + 2`` at ``(i, j)``."""
+    return W[p, i, j], W[p + 1, i, j], W[p + 2, i, j]
+
+
 # work planes of implicit_stiff (first index of its (N_WORK, n_seg, n_elm) work array)
 (W_NX, W_NY, W_NZ, W_ARHS, W_AOFF, W_PX, W_PY, W_PZ, W_GX, W_GY, W_GZ, W_WQ, W_BRHS, W_BD, W_BE,
- W_BG, W_LRR, W_Y, W_Z, W_CP, W_DP, W_UP) = range(22)
-N_WORK = 22
+ W_BG, W_LRR, W_Y, W_Z, W_CP, W_DP, W_UP, W_RBX, W_RBY, W_RBZ, W_MU) = range(26)
+N_WORK = 26
+# rows of the belt factor (belt_factor): per frame direction, Thomas multipliers and inverse pivots
+N_BELT_FACTOR = 6
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def implicit_stiff(x, v, h, theta, LI, LF, ylat, c, R, vc, w, latfac, bfac, W):
-    """Stiff sub-flow of one substep: lateral bending, in-plane bending, circumferential springs
-    and the drift, each linearised implicitly (theta-method) and condensed onto its elements.
+def belt_factor(LF, ne, h, theta, out):
+    """Factor of the belt's implicit matrix of one segment for the substep ``h``.
+
+    Per frame direction ``q`` (``e_t, e_y, e_r``) the belt elements of a segment form a chain of
+    ``ne`` masses, Laplacian ``L``; the implicit matrix ``I + a_q L`` with ``a_q = (theta^2 h^2
+    k_q + theta h c_q) / m`` is tridiagonal and the same for every segment. ``out`` (6, ne): row
+    ``2 q`` the Thomas multipliers ``c'_j``, row ``2 q + 1`` the inverse pivots (forward
+    ``d'_j = r_j / p_j - c'_j d'_{j-1}``, back ``z_j = d'_j - c'_j z_{j+1}``).
+    """
+    im = 1.0 / LF[F_MASS]
+    for q in range(3):
+        a = (theta * theta * h * h * LF[F_KBT + q] + theta * h * LF[F_CBT + q]) * im
+        cprev = 0.0
+        for j in range(ne):
+            deg = (1.0 if j > 0 else 0.0) + (1.0 if j < ne - 1 else 0.0)
+            ip = 1.0 / (1.0 + a * deg + a * cprev)
+            cprev = -a * ip
+            out[2 * q, j] = cprev
+            out[2 * q + 1, j] = ip
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, bfac, beltfac, W,
+                   Rm, et, er):
+    """Stiff sub-flow of one substep: lateral bending, in-plane bending, circumferential springs,
+    belt elements and the drift, each linearised implicitly (theta-method).
 
     All three families live on the circumferential strips (masses ``j`` of every segment), so the
     strips are independent; they are processed together, strip index innermost, so that the
@@ -582,7 +615,24 @@ def implicit_stiff(x, v, h, theta, LI, LF, ylat, c, R, vc, w, latfac, bfac, W):
       bending and lateral increments, computed from the same start state, are added to the update
       (their directions are nearly orthogonal to the strips').
 
-    ``x, v`` are advanced in place; ``W`` is an ``(N_WORK, n_seg, n_elm)`` work array.
+    The belt elements (SPEC (97)-(100), linear Kelvin-Voigt in the segment frames) couple the
+    strips; their in-plane shear is the stiffest explicit mode otherwise (strips rotating against
+    each other, docs/tire_structure.md "Substep choice"). They enter by approximate factorisation
+    of the implicit matrix, ``P = P_s M^-1 P_b`` (ADI, as Lees' scheme for the wave equation):
+    with ``P_s = M + theta^2 h^2 K_s + theta h C_s`` of the strip springs and ``P_b`` the belt's,
+
+        ``dv = P_b^-1 M (dv_s + P_s^-1 r_b)``,
+
+    ``dv_s`` the strips' increment above, ``r_b = h f_b`` the belt's impulse at the midpoint
+    predictor in the frames of the substep's midpoint (``g = k d_p + (k (theta - 1/2) h + c)
+    dd/dt`` per element and direction, like the strips'), ``P_s^-1 r_b`` through the circumferential
+    springs' condensed system (Woodbury: ``M^-1 r_b - M^-1 B^T (D^-1 + B M^-1 B^T)^-1 B M^-1 r_b``,
+    the same cyclic tridiagonal matrix), and ``P_b`` block diagonal: per segment and frame
+    direction the tridiagonal chain of :func:`belt_factor` (``beltfac``).
+
+    ``x, v`` are advanced in place; ``W`` is an ``(N_WORK, n_seg, n_elm)`` work array, ``Rm``
+    (3, 3), ``et``, ``er`` (n_seg, 3) receive the rim pose and segment frames at the substep's
+    midpoint.
     """
     ns = LI[I_NS]
     ne = LI[I_NE]
@@ -647,8 +697,55 @@ def implicit_stiff(x, v, h, theta, LI, LF, ylat, c, R, vc, w, latfac, bfac, W):
                 u = ((v[a, 0] - vc[0] - ox) * ux + (v[a, 1] - vc[1] - oy) * uy
                      + (v[a, 2] - vc[2] - oz) * uz)
                 W[W_WQ, e, j] = kl * (rx * ux + ry * uy + rz * uz - ylat[j]) + g_u * u
+    # ---- belt impulses on the masses, r_b = h f_b (midpoint predictor, midpoint frames)
+    rotate_rim(R, w, th_h, Rm)
+    segment_frames(Rm, cth, sth, et, er)
+    eyx, eyy, eyz = Rm[0, 1], Rm[1, 1], Rm[2, 1]
+    # per direction t, y, r: stiffness and the rate factor k (theta - 1/2) h + c of g
+    kbt, kbl, kbr = LF[F_KBT], LF[F_KBL], LF[F_KBR]
+    gbt, gbl, gbr = (kbt * (theta - 0.5) * h + LF[F_CBT], kbl * (theta - 0.5) * h + LF[F_CBL],
+                     kbr * (theta - 0.5) * h + LF[F_CBR])
+    dy0 = LF[F_DY]
+    for i in range(ns):
+        etx, ety, etz, erx, ery, erz = _segment_frame(et, er, i)
+        # element j pushes mass j by +f and mass j + 1 by -f: mass j gets f_j - f_{j-1}
+        fpx = 0.0
+        fpy = 0.0
+        fpz = 0.0
+        for j in range(ne):
+            fx = 0.0
+            fy = 0.0
+            fz = 0.0
+            if j < ne - 1:
+                k1 = i * ne + j
+                k2 = k1 + 1
+                vx = v[k2, 0] - v[k1, 0]
+                vy = v[k2, 1] - v[k1, 1]
+                vz = v[k2, 2] - v[k1, 2]
+                dx = x[k2, 0] - x[k1, 0] + th_h * vx
+                dy = x[k2, 1] - x[k1, 1] + th_h * vy
+                dz = x[k2, 2] - x[k1, 2] + th_h * vz
+                ox, oy, oz = _cross(wx, wy, wz, dx, dy, dz)
+                vx -= ox
+                vy -= oy
+                vz -= oz
+                g_t = kbt * (dx * etx + dy * ety + dz * etz) + gbt * (vx * etx + vy * ety
+                                                                     + vz * etz)
+                g_y = kbl * (dx * eyx + dy * eyy + dz * eyz - dy0) + gbl * (vx * eyx + vy * eyy
+                                                                             + vz * eyz)
+                g_r = kbr * (dx * erx + dy * ery + dz * erz) + gbr * (vx * erx + vy * ery
+                                                                     + vz * erz)
+                fx = h * (g_t * etx + g_y * eyx + g_r * erx)
+                fy = h * (g_t * ety + g_y * eyy + g_r * ery)
+                fz = h * (g_t * etz + g_y * eyz + g_r * erz)
+            W[W_RBX, i, j] = fx - fpx
+            W[W_RBY, i, j] = fy - fpy
+            W[W_RBZ, i, j] = fz - fpz
+            fpx = fx
+            fpy = fy
+            fpz = fz
     # ---- per node i: bending element (chords i-1, i), its condensed matrix row; lateral rhs;
-    # off-diagonal of the springs' system
+    # off-diagonal of the springs' system; Woodbury rhs of the belt impulses, B M^-1 r_b
     for i in range(ns):
         ip = i + 1 if i + 1 < ns else 0
         im1 = i - 1 if i > 0 else ns - 1
@@ -658,21 +755,13 @@ def implicit_stiff(x, v, h, theta, LI, LF, ylat, c, R, vc, w, latfac, bfac, W):
             ka = im1 * ne + j
             kb_ = i * ne + j
             kc = ip * ne + j
-            ax = W[W_PX, im1, j]
-            ay = W[W_PY, im1, j]
-            az = W[W_PZ, im1, j]
-            bx = W[W_PX, i, j]
-            by = W[W_PY, i, j]
-            bz = W[W_PZ, i, j]
+            ax, ay, az = _plane3(W, W_PX, im1, j)
+            bx, by, bz = _plane3(W, W_PX, i, j)
             crx, cry, crz = _cross(ax, ay, az, bx, by, bz)
             dphi = _turning_angle(crx * ux + cry * uy + crz * uz, ax * bx + ay * by + az * bz, cos0,
                                   sin0)
-            ga0 = W[W_GX, im1, j]
-            ga1 = W[W_GY, im1, j]
-            ga2 = W[W_GZ, im1, j]
-            gb0 = W[W_GX, i, j]
-            gb1 = W[W_GY, i, j]
-            gb2 = W[W_GZ, i, j]
+            ga0, ga1, ga2 = _plane3(W, W_GX, im1, j)
+            gb0, gb1, gb2 = _plane3(W, W_GX, i, j)
             rate = ((ga0 * (v[ka, 0] - v[kb_, 0]) + gb0 * (v[kc, 0] - v[kb_, 0]))
                     + (ga1 * (v[ka, 1] - v[kb_, 1]) + gb1 * (v[kc, 1] - v[kb_, 1]))
                     + (ga2 * (v[ka, 2] - v[kb_, 2]) + gb2 * (v[kc, 2] - v[kb_, 2])))
@@ -693,6 +782,9 @@ def implicit_stiff(x, v, h, theta, LI, LF, ylat, c, R, vc, w, latfac, bfac, W):
             W[W_BG, i, j] = im * s2
             W[W_AOFF, i, j] = -im * (W[W_NX, i, j] * W[W_NX, ip, j] + W[W_NY, i, j] * W[W_NY, ip, j]
                                      + W[W_NZ, i, j] * W[W_NZ, ip, j])
+            W[W_MU, i, j] = im * (W[W_NX, i, j] * (W[W_RBX, ip, j] - W[W_RBX, i, j])
+                                  + W[W_NY, i, j] * (W[W_RBY, ip, j] - W[W_RBY, i, j])
+                                  + W[W_NZ, i, j] * (W[W_RBZ, ip, j] - W[W_RBZ, i, j]))
             if latb:
                 W[W_LRR, i, j] = -h * (W[W_WQ, im2, j] - 4.0 * W[W_WQ, im1, j]
                                        + 6.0 * W[W_WQ, i, j] - 4.0 * W[W_WQ, ip, j]
@@ -702,30 +794,66 @@ def implicit_stiff(x, v, h, theta, LI, LF, ylat, c, R, vc, w, latfac, bfac, W):
     penta_solve(bfac, W[W_BRHS])
     if latb:
         penta_solve(latfac, W[W_LRR])
-    cyclic_solve(a_diag, W[W_AOFF], W[W_ARHS], W[W_Y], W[W_Z], W[W_CP], W[W_DP], W[W_UP])
-    # ---- velocity increments and the update of every node
-    axis = (ux, uy, uz)
+    cyclic_solve(a_diag, W[W_AOFF], W[W_ARHS], W[W_MU], W[W_Y], W[W_Z], W[W_CP], W[W_DP],
+                 W[W_UP])
+    # ---- velocity increments of the strip families and P_s^-1 r_b, projected on the frame of
+    # their segment at the substep's midpoint (planes W_PX..W_PZ: e_t, e_y, e_r components)
     for i in range(ns):
         ip = i + 1 if i + 1 < ns else 0
         im1 = i - 1 if i > 0 else ns - 1
+        etx, ety, etz, erx, ery, erz = _segment_frame(et, er, i)
         for j in range(ne):
-            k = i * ne + j
             lam = W[W_BRHS, i, j] * im
             lam_m = W[W_BRHS, im1, j] * im
             lam_p = W[W_BRHS, ip, j] * im
             lat = W[W_LRR, i, j] if latb else 0.0
-            ar = W[W_ARHS, i, j]
-            ar_m = W[W_ARHS, im1, j]
-            for q in range(3):
-                # lateral bending along the spin axis, then the bending impulses of the elements
-                # at nodes i - 1, i, i + 1, then the strip springs of chords i - 1 and i
-                t_m = -lam_m * W[W_GX + q, im1, j]
-                t_0 = lam * (W[W_GX + q, im1, j] + W[W_GX + q, i, j])
-                t_p = -lam_p * W[W_GX + q, i, j]
-                dv = im * (W[W_NX + q, i, j] * ar - W[W_NX + q, im1, j] * ar_m) + \
-                    (lat * axis[q] + t_m + t_0 + t_p)
-                x[k, q] += h * (v[k, q] + theta * dv)
-                v[k, q] += dv
+            sp = W[W_ARHS, i, j] + W[W_MU, i, j]
+            sp_m = W[W_ARHS, im1, j] + W[W_MU, im1, j]
+            # lateral bending along the spin axis, the bending impulses of the elements at nodes
+            # i - 1, i, i + 1, the strip springs of chords i - 1 and i with their response to the
+            # belt impulse (-B^T mu), and the belt impulse itself
+            ga0, ga1, ga2 = _plane3(W, W_GX, im1, j)
+            gb0, gb1, gb2 = _plane3(W, W_GX, i, j)
+            dvx = im * (W[W_NX, i, j] * sp - W[W_NX, im1, j] * sp_m + W[W_RBX, i, j]) + (
+                lat * ux - lam_m * ga0 + lam * (ga0 + gb0) - lam_p * gb0)
+            dvy = im * (W[W_NY, i, j] * sp - W[W_NY, im1, j] * sp_m + W[W_RBY, i, j]) + (
+                lat * uy - lam_m * ga1 + lam * (ga1 + gb1) - lam_p * gb1)
+            dvz = im * (W[W_NZ, i, j] * sp - W[W_NZ, im1, j] * sp_m + W[W_RBZ, i, j]) + (
+                lat * uz - lam_m * ga2 + lam * (ga2 + gb2) - lam_p * gb2)
+            W[W_PX, i, j] = dvx * etx + dvy * ety + dvz * etz
+            W[W_PY, i, j] = dvx * eyx + dvy * eyy + dvz * eyz
+            W[W_PZ, i, j] = dvx * erx + dvy * ery + dvz * erz
+    # ---- the belt chains P_b^-1 M along e_t, e_y, e_r, all segments at once
+    for q in range(3):
+        Zq = W[W_PX + q]
+        for i in range(ns):
+            Zq[i, 0] *= beltfac[2 * q + 1, 0]
+        for j in range(1, ne):
+            pj = beltfac[2 * q + 1, j]
+            cj = beltfac[2 * q, j]
+            for i in range(ns):
+                Zq[i, j] = Zq[i, j] * pj - cj * Zq[i, j - 1]
+        for j in range(ne - 2, -1, -1):
+            cj = beltfac[2 * q, j]
+            for i in range(ns):
+                Zq[i, j] -= cj * Zq[i, j + 1]
+    # ---- the update of every mass
+    for i in range(ns):
+        etx, ety, etz, erx, ery, erz = _segment_frame(et, er, i)
+        for j in range(ne):
+            k = i * ne + j
+            zt = W[W_PX, i, j]
+            zy = W[W_PY, i, j]
+            zr = W[W_PZ, i, j]
+            dvx = zt * etx + zy * eyx + zr * erx
+            dvy = zt * ety + zy * eyy + zr * ery
+            dvz = zt * etz + zy * eyz + zr * erz
+            x[k, 0] += h * (v[k, 0] + theta * dvx)
+            x[k, 1] += h * (v[k, 1] + theta * dvy)
+            x[k, 2] += h * (v[k, 2] + theta * dvz)
+            v[k, 0] += dvx
+            v[k, 1] += dvy
+            v[k, 2] += dvz
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -756,11 +884,14 @@ def penta_factor(d, e, g, F):
         dd[1, s] = 1.0 / (d[1, s] - l1[1, s] * e[0, s])
     for i in range(2, m):
         for s in range(nb):
+            # L D L^T with D = 1 / dd: the off-diagonal u of row i in the eliminated matrix is
+            # a1 / dd[i - 1], so the pivot loses a1 * u (no division by the inverse pivot)
             a2 = g[i - 2, s] * dd[i - 2, s]
-            a1 = (e[i - 1, s] - l1[i - 1, s] * g[i - 2, s]) * dd[i - 1, s]
+            u = e[i - 1, s] - l1[i - 1, s] * g[i - 2, s]
+            a1 = u * dd[i - 1, s]
             l2[i, s] = a2
             l1[i, s] = a1
-            dd[i, s] = 1.0 / (d[i, s] - a1 * a1 / dd[i - 1, s] - a2 * g[i - 2, s])
+            dd[i, s] = 1.0 / (d[i, s] - a1 * u - a2 * g[i - 2, s])
     for i in range(m):
         for s in range(nb):
             z1[i, s] = 0.0
@@ -838,42 +969,59 @@ def penta_solve(F, r):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def cyclic_solve(a, b, r, y, z, cp, dp, up):
-    """Solve symmetric cyclic tridiagonal systems (one per column); the solution overwrites ``r``.
+def cyclic_solve(a, b, r1, r2, y, z, cp, ip, up):
+    """Solve symmetric cyclic tridiagonal systems (one per column) for two right-hand sides; the
+    solutions overwrite ``r1`` and ``r2``.
 
     Constant diagonal ``a``; ``b[e, s]`` couples ``e`` and ``e + 1`` of system ``s`` (``b[n-1]``
-    couples ``n-1`` and ``0``). Sherman-Morrison on the Thomas algorithm (one factorisation, two
-    right-hand sides); ``y``, ``z``, ``cp``, ``dp``, ``up`` are work arrays shaped like ``r``.
+    couples ``n-1`` and ``0``). Sherman-Morrison on the Thomas algorithm (the elimination and the
+    correction vector once, then each right-hand side); ``y``, ``z``, ``cp``, ``ip`` (inverse
+    pivots), ``up`` are work arrays shaped like ``r1``.
     """
-    n = r.shape[0]
-    nb = r.shape[1]
+    n = r1.shape[0]
+    nb = r1.shape[1]
     gamma = -a
     for s in range(nb):
-        diag = a - gamma
-        cp[0, s] = b[0, s] / diag
-        dp[0, s] = r[0, s] / diag
-        up[0, s] = gamma / diag
+        inv = 1.0 / (a - gamma)
+        ip[0, s] = inv
+        cp[0, s] = b[0, s] * inv
+        up[0, s] = gamma * inv
     for e in range(1, n):
         last = e == n - 1
         for s in range(nb):
             corner = b[n - 1, s]
             de = a - corner * corner / gamma if last else a
-            diag = de - b[e - 1, s] * cp[e - 1, s]
-            cp[e, s] = 0.0 if last else b[e, s] / diag
+            inv = 1.0 / (de - b[e - 1, s] * cp[e - 1, s])
+            ip[e, s] = inv
+            cp[e, s] = 0.0 if last else b[e, s] * inv
             ue = corner if last else 0.0
-            dp[e, s] = (r[e, s] - b[e - 1, s] * dp[e - 1, s]) / diag
-            up[e, s] = (ue - b[e - 1, s] * up[e - 1, s]) / diag
+            up[e, s] = (ue - b[e - 1, s] * up[e - 1, s]) * inv
     for s in range(nb):
-        y[n - 1, s] = dp[n - 1, s]
         z[n - 1, s] = up[n - 1, s]
     for e in range(n - 2, -1, -1):
         for s in range(nb):
-            y[e, s] = dp[e, s] - cp[e, s] * y[e + 1, s]
             z[e, s] = up[e, s] - cp[e, s] * z[e + 1, s]
+    _cyclic_substitute(b, r1, y, z, cp, ip, gamma)
+    _cyclic_substitute(b, r2, y, z, cp, ip, gamma)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _cyclic_substitute(b, r, y, z, cp, ip, gamma):
+    """Forward / back substitution of one right-hand side of :func:`cyclic_solve` and its
+    Sherman-Morrison correction; overwrites ``r``."""
+    n = r.shape[0]
+    nb = r.shape[1]
     for s in range(nb):
-        corner = b[n - 1, s]
-        fact = (y[0, s] + corner / gamma * y[n - 1, s]) \
-            / (1.0 + z[0, s] + corner / gamma * z[n - 1, s])
+        y[0, s] = r[0, s] * ip[0, s]
+    for e in range(1, n):
+        for s in range(nb):
+            y[e, s] = (r[e, s] - b[e - 1, s] * y[e - 1, s]) * ip[e, s]
+    for e in range(n - 2, -1, -1):
+        for s in range(nb):
+            y[e, s] -= cp[e, s] * y[e + 1, s]
+    for s in range(nb):
+        cg = b[n - 1, s] / gamma
+        fact = (y[0, s] + cg * y[n - 1, s]) / (1.0 + z[0, s] + cg * z[n - 1, s])
         for e in range(n):
             r[e, s] = y[e, s] - fact * z[e, s]
 
@@ -1205,6 +1353,9 @@ def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth
     W = np.empty((N_WORK, ns, ne))
     bfac = np.empty((7, ns, ne))
     theta = LF[F_THETA]
+    beltfac = np.empty((N_BELT_FACTOR, ne))
+    belt_factor(LF, ne, h, theta, beltfac)
+    Rm = np.empty((3, 3))
     wt = 0.5 / nsub
     for q in range(6):
         summary[S_FX + q] += wt * wrench0[q]
@@ -1227,7 +1378,8 @@ def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth
                 x[k, 2] += h * v[k, 2]
         else:
             # (c, R) is the rim pose at the start of the substep
-            implicit_stiff(x, v, h, theta, LI, LF, ylat, c, R, vc, w, latfac, bfac, W)
+            implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, bfac,
+                           beltfac, W, Rm, et, er)
         # rim pose at the end of the substep
         tau = (s + 1) * h
         rotate_rim(R0, w, tau, R)

@@ -3,8 +3,8 @@
 :func:`forces` computes, vectorised over all masses, exactly what
 :func:`hsstm_mj.tire.structure_numba.explicit_forces` computes: SPEC (48), (93)-(100), (102), the
 hoop pre-tension and, with ``include_axial`` (the full force, as
-:func:`~hsstm_mj.tire.structure_numba.total_structural_forces`), the circumferential springs and
-both bending families; and the rim wrench (SPEC (103)-(108) plus the pressure reaction).
+:func:`~hsstm_mj.tire.structure_numba.total_structural_forces`), the circumferential springs,
+both bending families and the belt elements; and the rim wrench (SPEC (103)-(108) plus the pressure reaction).
 :func:`energy` gives kinetic + elastic + gravity energy for the conservation tests.
 """
 from __future__ import annotations
@@ -134,8 +134,8 @@ def forces(lay: TireLayout, x, v, c, R, vc, w, include_axial: bool = True):
         wrench[3:] -= np.cross(x[k] - c, fs).sum(axis=0)  # clamped sidewall: -f acts at the mass
         energy += 0.5 * np.sum(LF[sk.F_KST] * d_t ** 2 + LF[sk.F_KSL] * d_y ** 2
                                + LF[sk.F_KSR] * delta ** 2)
-    # belt, lateral neighbours
-    for j in range(ne - 1):
+    # belt, lateral neighbours (explicit only with include_axial; otherwise integrated implicitly)
+    for j in range(ne - 1 if include_axial else 0):
         k1, k2 = idx[:, j], idx[:, j + 1]
         dd = x[k2] - x[k1]
         u = v[k2] - v[k1] - np.cross(w, dd)

@@ -29,9 +29,13 @@ AT_REST = WheelState(np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3))
 FAR = GroundShape.flat(-10.0)
 
 
-def _energy_error(p, scale, v0, steps=200):
+def _energy_error(p, scale, v0, steps=200, theta=None):
+    """Largest energy error over ``steps`` 1 ms steps of the free tire (``theta`` overrides the
+    layout's, below the file range for the consistency check)."""
     h = HsstmTire(p).h_max
     t = HsstmTire(p.replace(max_substep=h * scale))
+    if theta is not None:
+        t.layout.LF[sk.F_THETA] = theta
     t.reset(AT_REST, FAR)
     t.v[:] = v0
     t._refresh_forces(AT_REST, FAR)
@@ -45,31 +49,60 @@ def _energy_error(p, scale, v0, steps=200):
     return err
 
 
-def test_energy_conserved_to_second_order(ltx):
-    p = ltx.replace(theta=0.5, **UNDAMPED)
+def test_energy_error_converges_under_refinement(ltx):
+    """The scheme's consistency: with theta = 1/2 (below the file range, see the next test) and no
+    damping, the energy error of 0.2 s of free vibration from random velocities falls by more than
+    4x per halving of the substep (second order; measured 1.50 -> 0.169 -> 0.019, 8.9x and 8.8x:
+    the approximate factorisation's cross term is O(h^4)). At the default substep the error is
+    large because random velocities put energy into the modes near the substep's limit, which the
+    belt's factorisation shifts."""
+    p = ltx.replace(**UNDAMPED)
     v0 = np.random.default_rng(0).normal(size=(p.n_seg * p.n_elm, 3)) * 0.05
-    e1 = _energy_error(p, 1.0, v0)
-    e2 = _energy_error(p, 0.5, v0)
-    # random velocities excite every mode up to the substep's limit: off the ground the top
-    # structural mode sits at w h = 1.55 of Verlet's 2 (the substep is set for the tire in contact,
-    # stable_substep), where its energy oscillates by about (w h / 2)^2 / (1 - (w h / 2)^2) = 1.5x
-    # its share; measured 0.19 (0.039 at h / 2): bounded, not growing
-    assert e1 < 0.25
-    assert e2 < e1 / 3.0      # second order
+    e1 = _energy_error(p, 1.0, v0, theta=0.5)
+    e2 = _energy_error(p, 0.5, v0, theta=0.5)
+    e4 = _energy_error(p, 0.25, v0, theta=0.5)
+    assert e1 < 2.0
+    assert e2 < e1 / 4.0 and e4 < e2 / 4.0
+
+
+@pytest.mark.parametrize("nsub", [None, 3])
+def test_undamped_energy_never_grows_at_the_smallest_theta(ltx, nsub):
+    """Stability over a long run: an undamped free tire (random velocities) at theta = 0.55, the
+    smallest the files allow, for 4 s at the default substep and at 3 substeps (the soil law's):
+    the energy falls as theta > 1/2 damps the high modes and then stays put (it must not rise by
+    more than 1 % of the initial kinetic energy from its level after 0.5 s). With theta = 1/2 it
+    grew after about 1.5 s (1.1x the initial kinetic energy, then 8x at 1.75 s), which is why the
+    file range starts at 0.55: the belt's approximate factorisation P_s M^-1 P_b is not symmetric."""
+    p = ltx.replace(theta=0.55, **UNDAMPED)
+    t = HsstmTire(p)
+    if nsub is not None:
+        t._nsub[1e-3] = nsub
+    t.reset(AT_REST, FAR)
+    t.v[:] = np.random.default_rng(0).normal(size=t.v.shape) * 0.05
+    t._refresh_forces(AT_REST, FAR)
+    z = np.zeros(3)
+    e0 = sr.energy(t.layout, t.x, t.v, z, np.eye(3))
+    levels = []
+    for _ in range(4000):
+        t.step(AT_REST, FAR, 1e-3)
+        e = sr.energy(t.layout, t.x, t.v, z, np.eye(3))
+        levels.append(e["total"] - t.pressure_work)
+    assert max(levels[3500:]) <= levels[499] + 0.01 * e0["kinetic"]
 
 
 def test_default_theta_numerical_damping_is_negligible(ltx):
     """theta = 0.6 damps the extensional / lateral-bending frequencies above ~1/h, and the low modes
     only through their small share of stiff-spring energy: the belt translating laterally (47 Hz)
-    and vertically (78 Hz) on its sidewalls loses energy at an equivalent damping ratio below 0.001,
-    1/20 of the smallest measured modal damping (Table 13: 0.021)."""
+    and vertically (78 Hz) on its sidewalls loses energy at an equivalent damping ratio of 0.0014
+    at the default 4 substeps (0.0009 at the former 5: it grows with h), below 1/13 of the
+    smallest measured modal damping (Table 13: 0.021)."""
     p = ltx.replace(**UNDAMPED)
     v0 = np.zeros((p.n_seg * p.n_elm, 3))
     v0[:, 1] = 0.1
     v0[:, 2] = 0.1
     loss = _energy_error(p, 1.0, v0, steps=300)
     zeta = -np.log(1.0 - loss) / (2.0 * 2.0 * np.pi * 47.0 * 0.3)
-    assert zeta < 1e-3
+    assert zeta < 1.6e-3
 
 
 def test_automatic_substep_is_stable_and_not_overly_conservative(ltx):
@@ -200,14 +233,15 @@ def test_rolling_resistance_converges_to_the_explicit_integrator(ltx):
     of the substep the spring directions were first order: +25 / +13 / +6.9 % at 7 / 14 / 28
     substeps with c_penalty = 100 kPa s/m), and the tread damping is trapezoidal
     (``implicit_contact_damping``; at the half-kick velocity it was first order and limited the
-    substep). What remains is the first-order term of theta = 0.6. Measured errors: 9.0 / 2.2 /
-    0.8 % at 5 (default) / 14 / 28 substeps. Bounds: about 1.5x those, and the error must fall by
-    more than 2x per halving."""
+    substep). What remains is the first-order term of theta = 0.6. Measured errors: 12.5 / 8.7 /
+    2.2 / 0.84 % at 4 (default, the belt implicit) / 5 / 14 / 28 substeps (9.0 % at 5 with the
+    belt explicit). Bounds: about 1.3x those at the default, 1.5x at 14 and 28, and the error must
+    fall by more than 2x per halving."""
     ref = _rolling_resistance(ltx.replace(circumferential="explicit"))
     assert -ref / (5000.0 + 30.0 * 9.81) == pytest.approx(0.0070, abs=0.0002)
     err = {n: abs(_rolling_resistance(ltx, n) / ref - 1.0) for n in (14, 28)}
-    assert HsstmTire(ltx).substeps(1e-3) == 5
-    assert abs(_rolling_resistance(ltx) / ref - 1.0) < 0.13
+    assert HsstmTire(ltx).substeps(1e-3) == 4
+    assert abs(_rolling_resistance(ltx) / ref - 1.0) < 0.16
     assert err[14] < 0.035 and err[28] < 0.013
     assert err[14] > 2.0 * err[28]
 
@@ -295,11 +329,11 @@ def test_heavy_tread_damping_stays_stable_at_the_same_substep(ltx):
 def test_substep_analysis_is_cached_per_layout(ltx):
     """The frequencies behind the substep are cached by the layout's arrays: a second tire of the
     same parameters gets the same substep without a new Jacobian, and any change of an element
-    value (here the belt's tangential stiffness) is a new analysis."""
+    value (here the tread penalty stiffness) is a new analysis."""
     st._OMEGA_CACHE.clear()
     h1 = HsstmTire(ltx).h_max
     assert len(st._OMEGA_CACHE) == 1
     assert HsstmTire(ltx).h_max == h1 and len(st._OMEGA_CACHE) == 1
-    stiffer = HsstmTire(ltx.replace(k_bt=2.0 * ltx.k_bt))
+    stiffer = HsstmTire(ltx.replace(k_penalty=2.0 * ltx.k_penalty))
     assert len(st._OMEGA_CACHE) == 2 and stiffer.h_max < h1
 
