@@ -14,6 +14,9 @@ from numba import njit
 O_FC, O_MC, O_FW, O_MW = 0, 3, 6, 9
 O_KAPPA, O_ITERRA, O_ALPHA, O_CAMBER, O_VX, O_VY = 12, 13, 14, 15, 16, 17
 N_OUT = 18
+#: layout of :func:`wheel_output_frames`: that of :func:`output_frames`, then the spin rate
+O_SPIN = 18
+N_OUT_WHEEL = 19
 
 
 @njit(cache=True, error_model="numpy")
@@ -59,3 +62,17 @@ def output_frames(spin_axis, normal, force, moment_centre, centre, contact, vel,
     out[O_CAMBER] = math.asin(min(1.0, max(-1.0, n0 * y0 + n1 * y1 + n2 * y2)))
     out[O_VX] = vx
     out[O_VY] = vy
+
+
+@njit(cache=True, error_model="numpy")
+def wheel_output_frames(rotation, angular_velocity, normal, force, moment_centre, centre, contact,
+                        vel, radius, v_eps, out):
+    """:func:`output_frames` of a wheel with body ``rotation`` (column 1 the spin axis) and
+    ``angular_velocity``; ``out[O_SPIN]`` receives the spin rate ``Omega = omega . y`` (the
+    :attr:`~hsstm_mj.coupling.interface.WheelState.spin_rate` of the wheel, same summation order).
+    """
+    spin_rate = (angular_velocity[0] * rotation[0, 1] + angular_velocity[1] * rotation[1, 1]
+                 + angular_velocity[2] * rotation[2, 1])
+    output_frames(rotation[:, 1], normal, force, moment_centre, centre, contact, vel, spin_rate,
+                  radius, v_eps, out)
+    out[O_SPIN] = spin_rate

@@ -182,31 +182,30 @@ def make_output(force_world, moment_world_centre, contact_centre, ground_normal,
 
     Computes the C-axis and W-axis components (moment at the contact centre
     ``M_W = M_centre + (centre - contact) x F``) and the slip quantities with the fused kernel
-    :func:`hsstm_mj.coupling.frames_numba.output_frames`; :func:`c_and_w_axes` and
+    :func:`hsstm_mj.coupling.frames_numba.wheel_output_frames`; :func:`c_and_w_axes` and
     :func:`slip_quantities` are its NumPy reference.
     """
     force_world = np.asarray(force_world, dtype=float)
     moment_world_centre = np.asarray(moment_world_centre, dtype=float)
     contact_centre = np.asarray(contact_centre, dtype=float)
     ground_normal = np.asarray(ground_normal, dtype=float)
-    o = np.empty(fk.N_OUT)
-    spin_rate = wheel.spin_rate
-    fk.output_frames(wheel.rotation[:, 1].copy(), ground_normal, force_world, moment_world_centre,
-                     wheel.position, contact_centre, wheel.velocity, spin_rate,
-                     effective_radius_m, SLIP_SPEED_EPS, o)
+    o = np.empty(fk.N_OUT_WHEEL)
+    fk.wheel_output_frames(wheel.rotation, wheel.angular_velocity, ground_normal, force_world,
+                           moment_world_centre, wheel.position, contact_centre, wheel.velocity,
+                           effective_radius_m, SLIP_SPEED_EPS, o)
+    spin_rate = float(o[fk.O_SPIN])
     in_contact = bool(patch_area_m2 > 0.0 or force_world.any())
     ex = {"v_x": o[fk.O_VX], "v_y": o[fk.O_VY], "omega": spin_rate}
     if extra:
         ex.update(extra)
-    return TireOutput(
-        force_world=force_world, moment_world=moment_world_centre,
-        force_c=o[0:3], moment_c=o[3:6], force_w=o[6:9], moment_w=o[9:12],
-        contact_centre=contact_centre, ground_normal=ground_normal,
-        sinkage_m=float(sinkage_m), patch_area_m2=float(patch_area_m2),
-        slip_ratio=float(o[fk.O_KAPPA]), slip_terra=float(o[fk.O_ITERRA]),
-        slip_angle_rad=float(o[fk.O_ALPHA]), camber_rad=float(o[fk.O_CAMBER]),
-        in_contact=in_contact, contact_field=contact_field, extra=ex,
-    )
+    # positional, in the order of the fields (keywords cost 1.5 us per call)
+    return TireOutput(force_world, moment_world_centre,
+                      o[fk.O_FC:fk.O_FC + 3], o[fk.O_MC:fk.O_MC + 3],
+                      o[fk.O_FW:fk.O_FW + 3], o[fk.O_MW:fk.O_MW + 3],
+                      contact_centre, ground_normal, float(sinkage_m), float(patch_area_m2),
+                      float(o[fk.O_KAPPA]), float(o[fk.O_ITERRA]),
+                      float(o[fk.O_ALPHA]), float(o[fk.O_CAMBER]),
+                      in_contact, contact_field, ex)
 
 
 class TireModel(abc.ABC):

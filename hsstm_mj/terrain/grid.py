@@ -121,6 +121,10 @@ class TerrainGrid:
         self._geom[gk.G_DEFORMABLE] = 1.0 if self.deformable else 0.0
         self._arrays: TerrainArrays | None = None
         self._last_region: tuple | None = None
+        #: what :meth:`ensure_region` needs of the spec every step: node (0, 0) [m], 1 / spacing
+        #: [1/m], the last node indices and the tile size
+        self._region_geometry = (spec.x_min_m, spec.y_min_m, 1.0 / spec.spacing_m, spec.nx - 1,
+                                 spec.ny - 1, t)
         #: highest initial height of any allocated node [m] (bounds contact searches)
         self.z0_max = -math.inf if self._base_const is None else self._base_const
         self.version = 0  # bumped whenever heights change (for hfield mirrors)
@@ -215,13 +219,11 @@ class TerrainGrid:
         Cheap when called every step: a request whose tiles lie inside the last allocated block of
         tiles returns after a few integer operations.
         """
-        s = self.spec
-        t = s.tile_nodes
-        inv = 1.0 / s.spacing_m
-        i0 = max(0, int(math.floor((x_min - s.x_min_m) * inv)) - 1)
-        i1 = min(s.nx - 1, int(math.ceil((x_max - s.x_min_m) * inv)) + 1)
-        j0 = max(0, int(math.floor((y_min - s.y_min_m) * inv)) - 1)
-        j1 = min(s.ny - 1, int(math.ceil((y_max - s.y_min_m) * inv)) + 1)
+        x0, y0, inv, i_last, j_last, t = self._region_geometry
+        i0 = max(0, math.floor((x_min - x0) * inv) - 1)
+        i1 = min(i_last, math.ceil((x_max - x0) * inv) + 1)
+        j0 = max(0, math.floor((y_min - y0) * inv) - 1)
+        j1 = min(j_last, math.ceil((y_max - y0) * inv) + 1)
         if i1 < i0 or j1 < j0:
             return
         ti0, ti1, tj0, tj1 = i0 // t, i1 // t, j0 // t, j1 // t

@@ -29,13 +29,13 @@ _UP = np.array([0.0, 0.0, 1.0])
 def _rim_end(wheel: WheelState, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Rim centre and spin axis after ``dt`` at the wheel's constant twist, ``(c + v dt, e_y +
     (omega x e_y) dt)`` (on Python floats: NumPy's per-element cost dominates 3-vectors)."""
-    cx, cy, cz = np.asarray(wheel.position, dtype=float).tolist()
-    vx, vy, vz = np.asarray(wheel.velocity, dtype=float).tolist()
-    ex, ey, ez = np.asarray(wheel.rotation, dtype=float)[:, 1].tolist()
-    wx, wy, wz = np.asarray(wheel.angular_velocity, dtype=float).tolist()
-    return (np.array([cx + vx * dt, cy + vy * dt, cz + vz * dt]),
-            np.array([ex + (wy * ez - wz * ey) * dt, ey + (wz * ex - wx * ez) * dt,
-                      ez + (wx * ey - wy * ex) * dt]))
+    cx, cy, cz = wheel.position.tolist()
+    vx, vy, vz = wheel.velocity.tolist()
+    ex, ey, ez = wheel.rotation[:, 1].tolist()
+    wx, wy, wz = wheel.angular_velocity.tolist()
+    return (np.array((cx + vx * dt, cy + vy * dt, cz + vz * dt)),
+            np.array((ex + (wy * ez - wz * ey) * dt, ey + (wz * ex - wx * ez) * dt,
+                      ez + (wx * ey - wy * ex) * dt)))
 
 
 class HsstmTire(TireModel):
@@ -111,7 +111,7 @@ class HsstmTire(TireModel):
             return terrain.code, terrain.params, terrain._dummy
         if hasattr(terrain, "ensure_region"):
             r = 1.2 * self.params.unloaded_radius
-            x, y = float(wheel.position[0]), float(wheel.position[1])
+            x, y, _ = wheel.position.tolist()
             terrain.ensure_region(x - r, x + r, y - r, y + r)
             if hasattr(terrain, "arrays"):          # a terrain grid (resolve_ground's first case)
                 return GROUND_GRID, _NO_GPAR, terrain.arrays()
@@ -193,7 +193,10 @@ class HsstmTire(TireModel):
         if s[sk.S_NSUM] > 0.0:
             centre = s[sk.S_CX:sk.S_CX + 3].copy()
             normal = s[sk.S_NX:sk.S_NX + 3].copy()
-            loaded = float((c_end - centre) @ normal)
+            ex, ey, ez = c_end.tolist()
+            cx, cy, cz = centre.tolist()
+            nx, ny, nz = normal.tolist()
+            loaded = (ex - cx) * nx + (ey - cy) * ny + (ez - cz) * nz   # ``(c_end - centre) @ n``
             return centre, normal, r0 - (r0 - loaded) / 3.0
         return c_end - r0 * _UP, _UP.copy(), r0
 

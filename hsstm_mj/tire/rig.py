@@ -9,6 +9,7 @@ the semi-implicit Euler rule MuJoCo uses, from the spindle wrench of
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,13 +63,14 @@ class WheelRig:
 
     def wheel_state(self) -> WheelState:
         s = self.state
-        ca, sa = np.cos(s.spin_angle), np.sin(s.spin_angle)
-        R = np.array([[ca, 0.0, sa], [0.0, 1.0, 0.0], [-sa, 0.0, ca]])
+        ca, sa = math.cos(s.spin_angle), math.sin(s.spin_angle)
+        R = np.array((ca, 0.0, sa, 0.0, 1.0, 0.0, -sa, 0.0, ca)).reshape(3, 3)
         if self.camber_rad != 0.0:
             R = self.R_camber @ R
-        w = self.R_camber[:, 1] * s.omega
-        return WheelState(np.array([s.x, 0.0, s.z]), R, np.array([self.speed, 0.0, s.vz]), w,
-                          time=s.t)
+        ax, ay, az = self.R_camber[:, 1].tolist()
+        omega = s.omega
+        return WheelState(np.array((s.x, 0.0, s.z)), R, np.array((self.speed, 0.0, s.vz)),
+                          np.array((ax * omega, ay * omega, az * omega)), s.t)
 
     def reset(self):
         self.tire.reset(self.wheel_state(), self.ground)
@@ -84,7 +86,9 @@ class WheelRig:
                 / (1.0 + self.damping / m * dt)
         s.z += s.vz * dt
         if self.spin_inertia is not None:
-            torque = float(out.moment_world @ self.R_camber[:, 1])
+            mx, my, mz = out.moment_world.tolist()
+            ax, ay, az = self.R_camber[:, 1].tolist()
+            torque = mx * ax + my * ay + mz * az      # the order of ``moment_world @ axis``
             tq = self.drive_torque(s.t) if callable(self.drive_torque) else float(self.drive_torque)
             s.omega += (torque + tq) / self.spin_inertia * dt
         s.spin_angle += s.omega * dt
