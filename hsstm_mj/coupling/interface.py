@@ -189,22 +189,36 @@ def make_output(force_world, moment_world_centre, contact_centre, ground_normal,
     moment_world_centre = np.asarray(moment_world_centre, dtype=float)
     contact_centre = np.asarray(contact_centre, dtype=float)
     ground_normal = np.asarray(ground_normal, dtype=float)
-    o = np.empty(fk.N_OUT_WHEEL)
+    frames = np.empty(fk.N_OUT_WHEEL)
     fk.wheel_output_frames(wheel.rotation, wheel.angular_velocity, ground_normal, force_world,
                            moment_world_centre, wheel.position, contact_centre, wheel.velocity,
-                           effective_radius_m, SLIP_SPEED_EPS, o)
-    spin_rate = float(o[fk.O_SPIN])
+                           effective_radius_m, SLIP_SPEED_EPS, frames)
+    return output_from_frames(force_world, moment_world_centre, contact_centre, ground_normal,
+                              frames, sinkage_m, patch_area_m2, contact_field, extra)
+
+
+def output_from_frames(force_world: np.ndarray, moment_world_centre: np.ndarray,
+                       contact_centre: np.ndarray, ground_normal: np.ndarray, frames: np.ndarray,
+                       sinkage_m: float, patch_area_m2: float,
+                       contact_field: ContactField | None = None,
+                       extra: dict | None = None) -> TireOutput:
+    """The :class:`TireOutput` of :func:`make_output` from float arrays and their ``frames``.
+
+    ``frames`` is the output of :func:`hsstm_mj.coupling.frames_numba.wheel_output_frames` for
+    this wrench, contact point and normal; the returned wrench components are views into it.
+    """
+    spin_rate = float(frames[fk.O_SPIN])
     in_contact = bool(patch_area_m2 > 0.0 or force_world.any())
-    ex = {"v_x": o[fk.O_VX], "v_y": o[fk.O_VY], "omega": spin_rate}
+    ex = {"v_x": frames[fk.O_VX], "v_y": frames[fk.O_VY], "omega": spin_rate}
     if extra:
         ex.update(extra)
     # positional, in the order of the fields (keywords cost 1.5 us per call)
     return TireOutput(force_world, moment_world_centre,
-                      o[fk.O_FC:fk.O_FC + 3], o[fk.O_MC:fk.O_MC + 3],
-                      o[fk.O_FW:fk.O_FW + 3], o[fk.O_MW:fk.O_MW + 3],
+                      frames[fk.O_FC:fk.O_FC + 3], frames[fk.O_MC:fk.O_MC + 3],
+                      frames[fk.O_FW:fk.O_FW + 3], frames[fk.O_MW:fk.O_MW + 3],
                       contact_centre, ground_normal, float(sinkage_m), float(patch_area_m2),
-                      float(o[fk.O_KAPPA]), float(o[fk.O_ITERRA]),
-                      float(o[fk.O_ALPHA]), float(o[fk.O_CAMBER]),
+                      float(frames[fk.O_KAPPA]), float(frames[fk.O_ITERRA]),
+                      float(frames[fk.O_ALPHA]), float(frames[fk.O_CAMBER]),
                       in_contact, contact_field, ex)
 
 

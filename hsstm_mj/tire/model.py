@@ -3,15 +3,18 @@
 ``HsstmTire.step(wheel, terrain, dt)`` advances the lumped-mass structure over one MuJoCo step with
 the rim moving at the wheel's current twist (pose interpolated linearly over the step), lets the
 contact law act on the tread tips every substep, and returns the step-averaged reaction of the
-sidewalls on the rim as the spindle wrench (SPEC (103)-(108)) through
-:func:`~hsstm_mj.coupling.interface.make_output`.
+sidewalls on the rim as the spindle wrench (SPEC (103)-(108)), its frames and slip computed in one
+compiled call (:func:`~hsstm_mj.tire.output_numba.step_output`, the arithmetic of
+:func:`~hsstm_mj.coupling.interface.make_output`).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from hsstm_mj.coupling.interface import ContactField, TireModel, TireOutput, WheelState, make_output
+from hsstm_mj.coupling.interface import (SLIP_SPEED_EPS, ContactField, TireModel, TireOutput,
+                                         WheelState, output_from_frames)
 from hsstm_mj.errors import InputError, SimulationBlowUp
+from hsstm_mj.tire import output_numba as on
 from hsstm_mj.tire import structure_numba as sk
 from hsstm_mj.tire.contact_numba import ContactLaw, get_contact_law
 from hsstm_mj.tire.ground_shapes import GROUND_GRID, GroundShape, resolve_ground
@@ -23,19 +26,6 @@ _STATE_KEYS = ("x", "v", "f", "nrm", "wrench0", "tip_state", "cand", "prev_cand"
 _NO_GROUND = GroundShape.flat(-1.0e6)
 #: ground parameters of a terrain grid (unused by the grid query; read-only)
 _NO_GPAR = np.zeros(1)
-_UP = np.array([0.0, 0.0, 1.0])
-
-
-def _rim_end(wheel: WheelState, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Rim centre and spin axis after ``dt`` at the wheel's constant twist, ``(c + v dt, e_y +
-    (omega x e_y) dt)`` (on Python floats: NumPy's per-element cost dominates 3-vectors)."""
-    cx, cy, cz = wheel.position.tolist()
-    vx, vy, vz = wheel.velocity.tolist()
-    ex, ey, ez = wheel.rotation[:, 1].tolist()
-    wx, wy, wz = wheel.angular_velocity.tolist()
-    return (np.array((cx + vx * dt, cy + vy * dt, cz + vz * dt)),
-            np.array((ex + (wy * ez - wz * ey) * dt, ey + (wz * ex - wx * ez) * dt,
-                      ez + (wx * ey - wy * ex) * dt)))
 
 
 class HsstmTire(TireModel):
@@ -50,6 +40,11 @@ class HsstmTire(TireModel):
     lpar : ndarray, optional
         Law parameters; default ``contact_law.pack(params)``.
     """
+
+    #: contact frame of the output: the mean ground normal of the loaded tips and the loaded radius
+    #: along it (False), or world ``z`` and the height of the rim over the patch centre (True);
+    #: see :func:`~hsstm_mj.tire.output_numba.step_output`
+    _level_ground_frame = False
 
     def __init__(self, params: TireParams | str, contact_law: str | ContactLaw | None = None,
                  lpar: np.ndarray | None = None):
@@ -81,8 +76,11 @@ class HsstmTire(TireModel):
         self.effective_radius_m = self.params.unloaded_radius
         self.time = 0.0
         self.pressure_work = 0.0
-        #: rim centre and spin axis at the end of the last step (world), for :meth:`belt_deflection`
-        self.rim_end = (np.zeros(3), np.array([0.0, 1.0, 0.0]))
+        #: everything the last step reports (layout ``O_*`` of :mod:`hsstm_mj.tire.output_numba`);
+        #: before the first step the rim end is the origin with the spin axis along y
+        self._step_out = np.zeros(on.N_STEP_OUT)
+        self._step_out[on.O_RIM_AXIS + 1] = 1.0
+        self._n_tip = lay.n_tip          # tips per mass (the layout property costs a lookup)
         self._ready = False
         self.h_max = stable_substep(lay, self.law)
         self._nsub: dict[float, int] = {}
@@ -152,12 +150,13 @@ class HsstmTire(TireModel):
             per_dt = self._per_dt[dt] = (nsub, lateral_factor(self.layout, dt / nsub))
         nsub, latfac = per_dt
         gcode, gpar, tarr = self._ground(wheel, terrain)
+        position = np.ascontiguousarray(wheel.position, dtype=float)
+        rotation = np.ascontiguousarray(wheel.rotation, dtype=float)
+        velocity = np.ascontiguousarray(wheel.velocity, dtype=float)
+        angular_velocity = np.ascontiguousarray(wheel.angular_velocity, dtype=float)
         sk.advance(self.x, self.v, self.f, self.nrm, self.wrench0, self.tip_state, self.cand,
                    self.prev_cand, lay.LI, lay.LF, lay.tab, lay.cth, lay.sth, lay.ylat, lay.tip_off,
-                   np.ascontiguousarray(wheel.position, dtype=float),
-                   np.ascontiguousarray(wheel.rotation, dtype=float),
-                   np.ascontiguousarray(wheel.velocity, dtype=float),
-                   np.ascontiguousarray(wheel.angular_velocity, dtype=float), dt, nsub,
+                   position, rotation, velocity, angular_velocity, dt, nsub,
                    self._law_addr, self.lpar, gcode, gpar, tarr, self.summary, self._tips,
                    self._rows, self._owner, self._out, self._gq, latfac)
         s = self.summary
@@ -170,35 +169,30 @@ class HsstmTire(TireModel):
                 f"tire (non-finite or beyond 4 belt radii from the rim) after {nsub} substeps of "
                 f"{dt / nsub:.3g} s; check the stiffness / damping values and the ground")
         self.time += dt
-        self.rim_end = _rim_end(wheel, dt)
+        out = np.empty(on.N_STEP_OUT)
+        on.step_output(s, position, rotation, velocity, angular_velocity, dt,
+                       self.params.unloaded_radius, self._level_ground_frame, SLIP_SPEED_EPS, out)
+        self._step_out = out
         self.pressure_work += s[sk.S_PWORK]
-        self.n_active_tips = int(s[sk.S_NCAND]) * lay.n_tip
+        self.n_active_tips = int(s[sk.S_NCAND]) * self._n_tip
         return s
+
+    @property
+    def rim_end(self) -> tuple[np.ndarray, np.ndarray]:
+        """Rim centre and spin axis at the end of the last step (world), for
+        :meth:`belt_deflection`."""
+        out = self._step_out
+        return out[on.O_RIM_CENTRE:on.O_RIM_CENTRE + 3], out[on.O_RIM_AXIS:on.O_RIM_AXIS + 3]
 
     def step(self, wheel: WheelState, terrain, dt: float) -> TireOutput:
         """Advance one MuJoCo step and return the spindle wrench and contact channels."""
         s = self.advance(wheel, terrain, dt)
-        centre, normal, self.effective_radius_m = self._contact_frame(s, self.rim_end[0])
+        out = self._step_out
+        self.effective_radius_m = float(out[on.O_RADIUS])
         sinkage, extra = self._channels(s)
-        return make_output(s[sk.S_FX:sk.S_FX + 3].copy(), s[sk.S_MX:sk.S_MX + 3].copy(), centre,
-                           normal, wheel, self.effective_radius_m, sinkage, float(s[sk.S_AREA]),
-                           extra=extra)
-
-    def _contact_frame(self, s: np.ndarray, c_end: np.ndarray):
-        """Contact centre, ground normal and effective rolling radius of the output of the step
-        with summary ``s`` (rim centre ``c_end`` at its end): the force-weighted patch centroid and
-        mean ground normal, ``R_e = R_0 - (R_0 - R_loaded) / 3``; without contact the point under
-        the rim centre, ``z`` up and ``R_0``."""
-        r0 = self.params.unloaded_radius
-        if s[sk.S_NSUM] > 0.0:
-            centre = s[sk.S_CX:sk.S_CX + 3].copy()
-            normal = s[sk.S_NX:sk.S_NX + 3].copy()
-            ex, ey, ez = c_end.tolist()
-            cx, cy, cz = centre.tolist()
-            nx, ny, nz = normal.tolist()
-            loaded = (ex - cx) * nx + (ey - cy) * ny + (ez - cz) * nz   # ``(c_end - centre) @ n``
-            return centre, normal, r0 - (r0 - loaded) / 3.0
-        return c_end - r0 * _UP, _UP.copy(), r0
+        return output_from_frames(out[on.O_FORCE:on.O_FORCE + 3], out[on.O_MOMENT:on.O_MOMENT + 3],
+                                  out[on.O_CENTRE:on.O_CENTRE + 3], out[on.O_NORMAL:on.O_NORMAL + 3],
+                                  out[on.O_FRAMES:], sinkage, float(s[sk.S_AREA]), extra=extra)
 
     def _channels(self, s: np.ndarray) -> tuple[float, dict]:
         """Sinkage [m] and the model's extra channels of the step with summary ``s``."""

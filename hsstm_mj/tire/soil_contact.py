@@ -36,14 +36,6 @@ from hsstm_mj.tire.params import TireParams, load_tire
 #: rut (``503 MPa/m^2 x 0.3 m``, about 1.5e8), rounded up. For the LTX the tread's share of the
 #: per-mass bound is then 13 %, the structure's elements the rest.
 SOIL_STIFFNESS_BOUND = 2.0e8
-_UP = np.array([0.0, 0.0, 1.0])
-#: the channels of :meth:`SoilTire.patch` and their rows of ``lpar``
-_PATCH_CHANNELS = (("bulldozing_force", sc.D_BULL), ("bulldozing_depth", sc.D_DEPTH),
-                   ("patch_width", sc.D_WIDTH), ("patch_length", sc.D_LENGTH),
-                   ("contact_nodes", sc.D_NODES), ("law_b", sc.P_B), ("Fz_grid", sc.D_FZ_GRID),
-                   ("sinkage", sc.D_SINK))
-_PATCH_NAMES = tuple(name for name, _ in _PATCH_CHANNELS)
-_PATCH_ROWS = np.array([row for _, row in _PATCH_CHANNELS])
 
 
 def pack_soil(params: TireParams, soil=None, *, bulldozing: bool = True, v_bulldozing: float = 0.05,
@@ -173,6 +165,11 @@ class SoilTire(HsstmTire):
     (:meth:`~hsstm_mj.terrain.grid.TerrainGrid.save_state`).
     """
 
+    #: as the rigid wheel on soil: W-axis and loaded radius on the level ground the grid starts
+    #: from. The force-weighted normal of the loaded tips leans with the front of a deep rut (10 deg
+    #: on soft LETE sand at 60 mm of sinkage), which would tilt x_W into the load.
+    _level_ground_frame = True
+
     def __init__(self, params: TireParams | str, *, bulldozing: bool = True):
         p = params if isinstance(params, TireParams) else load_tire(params)
         super().__init__(p, contact_law=SOIL_LAW, lpar=pack_soil(p, bulldozing=bulldozing))
@@ -208,16 +205,6 @@ class SoilTire(HsstmTire):
                                    f"{np.round(wheel.position, 3).tolist()})")
         return s
 
-    def _contact_frame(self, s: np.ndarray, c_end: np.ndarray):
-        """As the rigid wheel on soil: W-axis and loaded radius on the level ground the grid
-        starts from. The force-weighted normal of the loaded tips leans with the front of a deep
-        rut (10 deg on soft LETE sand at 60 mm of sinkage), which would tilt x_W into the load."""
-        if s[sk.S_NSUM] > 0.0:
-            centre = s[sk.S_CX:sk.S_CX + 3].copy()
-            r0 = self.params.unloaded_radius
-            return centre, _UP.copy(), r0 - (r0 - (c_end.item(2) - centre.item(2))) / 3.0
-        return super()._contact_frame(s, c_end)
-
     def _channels(self, s: np.ndarray) -> tuple[float, dict]:
         _, extra = super()._channels(s)
         extra.update(self.patch())
@@ -226,7 +213,11 @@ class SoilTire(HsstmTire):
 
     def patch(self) -> dict[str, float]:
         """Soil channels of the last committed substep (see the class docstring)."""
-        return dict(zip(_PATCH_NAMES, self.lpar[_PATCH_ROWS].tolist()))
+        lp = self.lpar
+        return {"bulldozing_force": float(lp[sc.D_BULL]), "bulldozing_depth": float(lp[sc.D_DEPTH]),
+                "patch_width": float(lp[sc.D_WIDTH]), "patch_length": float(lp[sc.D_LENGTH]),
+                "contact_nodes": float(lp[sc.D_NODES]), "law_b": float(lp[sc.P_B]),
+                "Fz_grid": float(lp[sc.D_FZ_GRID]), "sinkage": float(lp[sc.D_SINK])}
 
     def get_state(self) -> dict[str, np.ndarray]:
         st = super().get_state()
