@@ -121,6 +121,9 @@ class TerrainGrid:
         self._geom[gk.G_DEFORMABLE] = 1.0 if self.deformable else 0.0
         self._arrays: TerrainArrays | None = None
         self._last_region: tuple | None = None
+        #: ``(x_lo, x_hi, y_lo, y_hi)`` [m]: a request of :meth:`ensure_region` within these lies in
+        #: the tiles of ``_last_region`` (one node of margin to the floor / ceil of the full check)
+        self._last_region_inner_m: tuple | None = None
         #: what :meth:`ensure_region` needs of the spec every step: node (0, 0) [m], 1 / spacing
         #: [1/m], the last node indices and the tile size
         self._region_geometry = (spec.x_min_m, spec.y_min_m, 1.0 / spec.spacing_m, spec.nx - 1,
@@ -216,9 +219,14 @@ class TerrainGrid:
     def ensure_region(self, x_min: float, x_max: float, y_min: float, y_max: float) -> None:
         """Allocate every tile that holds a node in the rectangle (clamped to the grid).
 
-        Cheap when called every step: a request whose tiles lie inside the last allocated block of
-        tiles returns after a few integer operations.
+        Cheap when called every step: a request well inside the last allocated block of tiles
+        returns after four comparisons, one whose tiles lie inside it after a few integer
+        operations.
         """
+        inner = self._last_region_inner_m
+        if inner is not None and x_min >= inner[0] and x_max <= inner[1] and y_min >= inner[2] \
+                and y_max <= inner[3]:
+            return
         x0, y0, inv, i_last, j_last, t = self._region_geometry
         i0 = max(0, math.floor((x_min - x0) * inv) - 1)
         i1 = min(i_last, math.ceil((x_max - x0) * inv) + 1)
@@ -236,6 +244,9 @@ class TerrainGrid:
             missing = np.argwhere(sub < 0)
             self._allocate_tiles([(int(a) + ti0, int(b) + tj0) for a, b in missing])
         self._last_region = (ti0, ti1, tj0, tj1)
+        h = self.spec.spacing_m
+        self._last_region_inner_m = (x0 + (ti0 * t + 2) * h, x0 + ((ti1 + 1) * t - 3) * h,
+                                     y0 + (tj0 * t + 2) * h, y0 + ((tj1 + 1) * t - 3) * h)
 
     def allocated_block(self) -> tuple[int, int, int, int] | None:
         """Tile block ``(ti0, ti1, tj0, tj1)`` of the last :meth:`ensure_region` call that allocated
@@ -416,6 +427,7 @@ class TerrainGrid:
             self._directory[ti, tj] = slot
         self._n_alloc = len(tiles)
         self._last_region = None
+        self._last_region_inner_m = None
         if len(tiles):
             self.z0_max = max(self.z0_max, float(fields["z0"].max()))
         self._arrays = None

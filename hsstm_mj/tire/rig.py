@@ -82,7 +82,7 @@ class WheelRig:
         if self.load_n is not None:
             m = self.wheel_mass
             # semi-implicit in the damper (stable for any damping)
-            s.vz = (s.vz + (out.force_world[2] - self.load_n - m * self.gravity) / m * dt) \
+            s.vz = (s.vz + (out.force_world.item(2) - self.load_n - m * self.gravity) / m * dt) \
                 / (1.0 + self.damping / m * dt)
         s.z += s.vz * dt
         if self.spin_inertia is not None:
