@@ -245,8 +245,12 @@ class TerrainGrid:
             self._allocate_tiles([(int(a) + ti0, int(b) + tj0) for a, b in missing])
         self._last_region = (ti0, ti1, tj0, tj1)
         h = self.spec.spacing_m
-        self._last_region_inner_m = (x0 + (ti0 * t + 2) * h, x0 + ((ti1 + 1) * t - 3) * h,
-                                     y0 + (tj0 * t + 2) * h, y0 + ((tj1 + 1) * t - 3) * h)
+        # a block at an edge of the grid takes any request beyond it (clamped to the edge tile)
+        self._last_region_inner_m = (
+            -math.inf if ti0 == 0 else x0 + (ti0 * t + 2) * h,
+            math.inf if ti1 == i_last // t else x0 + ((ti1 + 1) * t - 3) * h,
+            -math.inf if tj0 == 0 else y0 + (tj0 * t + 2) * h,
+            math.inf if tj1 == j_last // t else y0 + ((tj1 + 1) * t - 3) * h)
 
     def allocated_block(self) -> tuple[int, int, int, int] | None:
         """Tile block ``(ti0, ti1, tj0, tj1)`` of the last :meth:`ensure_region` call that allocated

@@ -194,7 +194,8 @@ class SoilTire(HsstmTire):
 
     def advance(self, wheel: WheelState, terrain, dt: float) -> np.ndarray:
         if terrain is self._bound_terrain:
-            self.lpar[sc.P_VC:sc.P_VC + 3] = wheel.velocity
+            lp = self.lpar
+            lp[sc.P_VC], lp[sc.P_VC + 1], lp[sc.P_VC + 2] = wheel.velocity.tolist()
         else:
             prepare_lpar(self.lpar, wheel, terrain)
             self._bound_terrain = terrain
@@ -209,7 +210,7 @@ class SoilTire(HsstmTire):
         _, extra = super()._channels(s)
         extra.update(self.patch())
         extra["pressure_max"] = float(s[sk.S_PMAX])
-        return float(self.lpar[sc.D_SINK]), extra
+        return extra["sinkage"], extra
 
     def patch(self) -> dict[str, float]:
         """Soil channels of the last committed substep (see the class docstring)."""

@@ -34,19 +34,23 @@ def test_million_node_terrain_allocates_only_touched_tiles():
 def test_region_requests_inside_the_last_block_allocate_what_a_fresh_grid_would():
     # the early exit of ensure_region (a request within the last block less a node of margin)
     # must never skip a tile: the same requests on a grid whose early exit is disabled before
-    # each call allocate the same tiles, at block edges as well
-    spec = GridSpec(-1.0, -0.5, 6.0, 1.0, 0.02, tile_nodes=8)
+    # each call allocate the same tiles; the requests drift in every direction, into unallocated
+    # ground and beyond the grid's edges
+    spec = GridSpec(-1.0, -1.5, 6.0, 3.0, 0.02, tile_nodes=8)
     fast, full = (TerrainGrid(spec, load_soil("loose_sand_t10")) for _ in range(2))
     rng = np.random.default_rng(3)
-    x = 0.0
-    for _ in range(400):
-        x += rng.uniform(0.0, 0.03)
-        half = rng.uniform(0.1, 0.5)
-        y = rng.uniform(-0.1, 0.1)
+    centre = np.array([2.0, 0.0])
+    for k in range(1500):
+        if k % 60 == 0:
+            drift = rng.uniform(-0.03, 0.03, 2)
+        centre += drift
+        drift[(centre < [-1.5, -2.0]) | (centre > [5.5, 2.0])] *= -1.0
+        half = rng.uniform(0.1, 0.4)
+        x, y = centre
         fast.ensure_region(x - half, x + half, y - half, y + half)
         full._last_region_inner_m = None
         full.ensure_region(x - half, x + half, y - half, y + half)
-        assert np.array_equal(fast._directory >= 0, full._directory >= 0)
+        assert np.array_equal(fast._directory >= 0, full._directory >= 0), (k, x, y)
     assert fast.n_tiles_allocated == full.n_tiles_allocated > 0
 
 
