@@ -36,7 +36,6 @@ from hsstm_mj.tire.params import TireParams, load_tire
 #: rut (``503 MPa/m^2 x 0.3 m``, about 1.5e8), rounded up. For the LTX the tread's share of the
 #: per-mass bound is then 13 %, the structure's elements the rest.
 SOIL_STIFFNESS_BOUND = 2.0e8
-_UP = np.array([0.0, 0.0, 1.0])
 
 
 def pack_soil(params: TireParams, soil=None, *, bulldozing: bool = True, v_bulldozing: float = 0.05,
@@ -166,6 +165,11 @@ class SoilTire(HsstmTire):
     (:meth:`~hsstm_mj.terrain.grid.TerrainGrid.save_state`).
     """
 
+    #: as the rigid wheel on soil: W-axis and loaded radius on the level ground the grid starts
+    #: from. The force-weighted normal of the loaded tips leans with the front of a deep rut (10 deg
+    #: on soft LETE sand at 60 mm of sinkage), which would tilt x_W into the load.
+    _level_ground_frame = True
+
     def __init__(self, params: TireParams | str, *, bulldozing: bool = True):
         p = params if isinstance(params, TireParams) else load_tire(params)
         super().__init__(p, contact_law=SOIL_LAW, lpar=pack_soil(p, bulldozing=bulldozing))
@@ -190,7 +194,8 @@ class SoilTire(HsstmTire):
 
     def advance(self, wheel: WheelState, terrain, dt: float) -> np.ndarray:
         if terrain is self._bound_terrain:
-            self.lpar[sc.P_VC:sc.P_VC + 3] = wheel.velocity
+            lp = self.lpar
+            lp[sc.P_VC], lp[sc.P_VC + 1], lp[sc.P_VC + 2] = wheel.velocity.tolist()
         else:
             prepare_lpar(self.lpar, wheel, terrain)
             self._bound_terrain = terrain
@@ -201,21 +206,11 @@ class SoilTire(HsstmTire):
                                    f"{np.round(wheel.position, 3).tolist()})")
         return s
 
-    def _contact_frame(self, s: np.ndarray, c_end: np.ndarray):
-        """As the rigid wheel on soil: W-axis and loaded radius on the level ground the grid
-        starts from. The force-weighted normal of the loaded tips leans with the front of a deep
-        rut (10 deg on soft LETE sand at 60 mm of sinkage), which would tilt x_W into the load."""
-        centre, _, r_e = super()._contact_frame(s, c_end)
-        if s[sk.S_NSUM] > 0.0:
-            r0 = self.params.unloaded_radius
-            r_e = r0 - (r0 - float(c_end[2] - centre[2])) / 3.0
-        return centre, _UP.copy(), r_e
-
     def _channels(self, s: np.ndarray) -> tuple[float, dict]:
         _, extra = super()._channels(s)
         extra.update(self.patch())
         extra["pressure_max"] = float(s[sk.S_PMAX])
-        return float(self.lpar[sc.D_SINK]), extra
+        return extra["sinkage"], extra
 
     def patch(self) -> dict[str, float]:
         """Soil channels of the last committed substep (see the class docstring)."""
