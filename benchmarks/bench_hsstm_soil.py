@@ -14,6 +14,11 @@
   substep count follows the structure's stiffness / mass ratio).
 - ``scaling_terrain_extent``: rtf on a 6 m x 1 m, a 600 m x 40 m and a 6 km x 40 m terrain (2 cm):
   the cost follows the contact patch, not the extent.
+- ``ltx_mujoco_rig_2cm``: the same tire, soil, load, speed and slip in the MuJoCo single-wheel rig
+  (``rig_hsstm_basic`` with loose sand: carriage, load and toe/camber joints, wheel-speed servo,
+  the coupling between ``mj_step1`` and ``mj_step2``, the controllers, the logging and the HSSTM
+  pass monitor, all in Python per step): CPU rtf of the whole pass (model build and end-of-pass
+  outputs included) and wall rtf of its time stepping alone.
 
 Times are best-of CPU times (this machine is shared). Run directly
 (``python benchmarks/bench_hsstm_soil.py [--quick]``) for a report.
@@ -177,9 +182,31 @@ def scaling_terrain_extent() -> dict:
     return out
 
 
+def ltx_mujoco_rig_2cm() -> dict:
+    from hsstm_mj.run import prepare
+    sets = ['soil.name="loose_sand_t10"', f"slip.value={SLIP}", f"rig.load_n={LOAD}",
+            f"rig.speed_m_per_s={SPEED}", "rig.settle_s=0.3", "rig.accel_s=0.3",
+            f"passes.distance_m={0.6 if quick() else 2.0}"]
+    prepare("rig_hsstm_basic", sets + ["passes.distance_m=0.05"])._run_pass(0)   # compile / load
+    best = None
+    for _ in range(2 if quick() else 3):
+        sc = prepare("rig_hsstm_basic", sets)
+        t0 = time.thread_time()
+        res = sc._run_pass(0)
+        cpu = time.thread_time() - t0
+        sim = res.metrics["sim_time_s"]
+        if best is None or cpu / sim < best["rtf"]:
+            best = {"rtf": cpu / sim, "rtf_wall_stepping": res.stepping_wall_s / sim,
+                    "simulated_s": sim, "sinkage_m": res.metrics["sinkage_m"],
+                    "drawbar_pull_n": res.metrics["drawbar_pull_n"]}
+    best["target_rtf"] = 0.5
+    return best
+
+
 def cases():
     return [("ltx_on_soil_2cm", ltx_on_soil_2cm), ("scaling_masses", scaling_masses),
-            ("scaling_terrain_extent", scaling_terrain_extent)]
+            ("scaling_terrain_extent", scaling_terrain_extent),
+            ("ltx_mujoco_rig_2cm", ltx_mujoco_rig_2cm)]
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from hsstm_mj.tire.structure_numba import O_CONTACT, O_NORMAL, T_ET, T_POS, T_VEL
@@ -60,3 +61,17 @@ def monitor_step(tips, out, rows, n, phi, dt, pitch, active, loaded, last_phi, l
             last_phi[r] = phi
             for q in range(3):
                 last_pos[r, q] = tips[a, T_POS + q]
+
+
+@njit(cache=True)
+def bin_belt(angle, radial, lateral, n_bins, sum_r, sum_y, count):
+    """Add one belt sample to the angle bins: mass ``(i, j)`` goes to bin ``rint((angle + pi) /
+    (2 pi / n_bins)) mod n_bins`` of column ``j`` (the masses in row-major order, as
+    ``np.add.at`` would add them)."""
+    dth = 2.0 * math.pi / n_bins
+    for i in range(angle.shape[0]):
+        for j in range(angle.shape[1]):
+            b = int(np.rint((angle[i, j] + math.pi) / dth)) % n_bins
+            sum_r[b, j] += radial[i, j]
+            sum_y[b, j] += lateral[i, j]
+            count[b, j] += 1.0

@@ -193,12 +193,8 @@ class HsstmPassMonitor:
         if t >= self.t_start:
             if self.k % self.every == 0:
                 d = self.tire.belt_deflection()
-                dth = 2.0 * math.pi / self.n_bins
-                b = np.rint((d["angle_rad"] + math.pi) / dth).astype(int) % self.n_bins
-                cols = np.broadcast_to(np.arange(d["radial_m"].shape[1]), b.shape)
-                np.add.at(self.sum_r, (b, cols), d["radial_m"])
-                np.add.at(self.sum_y, (b, cols), d["lateral_m"])
-                np.add.at(self.count, (b, cols), 1.0)
+                hm.bin_belt(d["angle_rad"], d["radial_m"], d["lateral_m"], self.n_bins,
+                            self.sum_r, self.sum_y, self.count)
             self.k += 1
 
     def metrics(self) -> dict:
@@ -709,31 +705,46 @@ class SingleWheelRigScenario(Scenario):
         u_travel = (math.cos(hd), math.sin(hd))       # carriage direction (world, horizontal)
         extra_rec: dict[str, np.ndarray] = {}  # the tire model's own extra channels
 
+        # per-step constants of the controllers (the same values the config lookups give)
+        accel_div = max(c["rig"]["accel_s"], 1e-9)
+        load_active = c["rig"]["load_mode"] == "active"
+        load_kp, load_ki = c["rig"]["load_kp"], c["rig"]["load_ki"]
+        a_speed, a_load, a_toe, a_camber, a_torque, a_servo = (
+            act["carriage_speed"], act["load_force"], act["toe_servo"], act["camber_servo"],
+            act["spindle_torque"], act["spindle_speed"])
+        q_x, q_spin = dof["carriage_x"], dof["wheel_spin"]
+        fixed = {sec: (math.radians(c[sec]["angle_deg"]) if c[sec]["command"] == "constant"
+                       else None) for sec in ("toe", "camber")}
+        slip_fixed = c["slip"]["value"] if c["slip"]["command"] == "constant" else None
+
         def controllers(m, d):
             t = d.time
             out = coupling.outputs[0]
-            v_cmd = 0.0 if t < t_settle else v_set * min(1.0, (t - t_settle) / max(
-                c["rig"]["accel_s"], 1e-9))
-            d.ctrl[act["carriage_speed"]] = v_cmd
+            v_cmd = 0.0 if t < t_settle else v_set * min(1.0, (t - t_settle) / accel_div)
+            ctrl = d.ctrl
+            ctrl[a_speed] = v_cmd
             # normal load: feed-forward dead weight, plus PI on the measured wheel load when active
             u = -(W - m_vert * grav)
-            if c["rig"]["load_mode"] == "active":
+            if load_active:
                 err = (W - out.force_world[2]) / W
                 load_i["i"] += err * dt
-                u -= W * (c["rig"]["load_kp"] * err + c["rig"]["load_ki"] * load_i["i"])
-            d.ctrl[act["load_force"]] = u
-            d.ctrl[act["toe_servo"]] = self._angle_command("toe", t, t_run, t_end)
-            d.ctrl[act["camber_servo"]] = self._angle_command("camber", t, t_run, t_end)
-            s_cmd = self._slip_command(t, t_run, t_end)
-            v = d.qvel[dof["carriage_x"]]
-            omega = d.qvel[dof["wheel_spin"]]
+                u -= W * (load_kp * err + load_ki * load_i["i"])
+            ctrl[a_load] = u
+            toe, camber = fixed["toe"], fixed["camber"]
+            ctrl[a_toe] = self._angle_command("toe", t, t_run, t_end) if toe is None else toe
+            ctrl[a_camber] = (self._angle_command("camber", t, t_run, t_end) if camber is None
+                              else camber)
+            s_cmd = self._slip_command(t, t_run, t_end) if slip_fixed is None else slip_fixed
+            qvel = d.qvel
+            v = qvel[q_x]
+            omega = qvel[q_spin]
             torque = 0.0
             if control == "speed_servo":
                 if definition == "terra":
                     w_cmd = v / (r_w * (1.0 - s_cmd)) if s_cmd >= 0 else v * (1.0 + s_cmd) / r_w
                 else:
                     w_cmd = v * (1.0 + s_cmd) / r_w
-                d.ctrl[act["spindle_speed"]] = w_cmd
+                ctrl[a_servo] = w_cmd
                 torque = kv * (w_cmd - omega)
             elif control == "pid" and t >= t_settle:
                 s_meas = out.slip_terra if definition == "terra" else out.slip_ratio
@@ -747,12 +758,12 @@ class SingleWheelRigScenario(Scenario):
                 de = (e - pid["e_prev"]) / dt
                 pid["e_prev"] = e
                 torque = kp * e + ki * pid["i"] + kd * de
-                d.ctrl[act["spindle_torque"]] = torque
+                ctrl[a_torque] = torque
             st = state
             if st["step"] % every == 0 and st["k"] < n_log:
                 kk = st["k"]
                 fw, mw = out.force_w, out.moment_w
-                vals = (t, d.qpos[dof["carriage_x"]], v, fw[0], fw[1], fw[2], mw[0], mw[1], mw[2],
+                vals = (t, d.qpos[q_x], v, fw[0], fw[1], fw[2], mw[0], mw[1], mw[2],
                         torque, omega, out.slip_terra, out.slip_ratio, out.slip_angle_rad,
                         out.camber_rad, out.sinkage_m, out.patch_area_m2,
                         out.extra.get("patch_length", 0.0), out.extra.get("patch_width", 0.0),

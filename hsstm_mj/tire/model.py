@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from hsstm_mj.coupling.interface import (SLIP_SPEED_EPS, ContactField, TireModel, TireOutput,
-                                         WheelState, output_from_frames)
+                                         WheelState, cross3, output_from_frames)
 from hsstm_mj.errors import InputError, SimulationBlowUp
 from hsstm_mj.tire import output_numba as on
 from hsstm_mj.tire import structure_numba as sk
@@ -248,9 +248,9 @@ class HsstmTire(TireModel):
         """
         c, ey = self.rim_end
         ey = ey / np.linalg.norm(ey)
-        xc = np.cross(ey, [0.0, 0.0, 1.0])
+        xc = cross3(ey, (0.0, 0.0, 1.0))
         xc /= np.linalg.norm(xc)
-        zc = np.cross(xc, ey)
+        zc = cross3(xc, ey)
         rel = self.x - c[None, :]
         a, b, y = rel @ xc, rel @ zc, rel @ ey
         lay = self.layout
