@@ -713,8 +713,9 @@ class SingleWheelRigScenario(Scenario):
             act["carriage_speed"], act["load_force"], act["toe_servo"], act["camber_servo"],
             act["spindle_torque"], act["spindle_speed"])
         q_x, q_spin = dof["carriage_x"], dof["wheel_spin"]
-        fixed = {sec: (math.radians(c[sec]["angle_deg"]) if c[sec]["command"] == "constant"
-                       else None) for sec in ("toe", "camber")}
+        toe_fixed, camber_fixed = (math.radians(c[sec]["angle_deg"])
+                                   if c[sec]["command"] == "constant" else None
+                                   for sec in ("toe", "camber"))
         slip_fixed = c["slip"]["value"] if c["slip"]["command"] == "constant" else None
 
         def controllers(m, d):
@@ -730,10 +731,10 @@ class SingleWheelRigScenario(Scenario):
                 load_i["i"] += err * dt
                 u -= W * (load_kp * err + load_ki * load_i["i"])
             ctrl[a_load] = u
-            toe, camber = fixed["toe"], fixed["camber"]
-            ctrl[a_toe] = self._angle_command("toe", t, t_run, t_end) if toe is None else toe
-            ctrl[a_camber] = (self._angle_command("camber", t, t_run, t_end) if camber is None
-                              else camber)
+            ctrl[a_toe] = (self._angle_command("toe", t, t_run, t_end) if toe_fixed is None
+                           else toe_fixed)
+            ctrl[a_camber] = (self._angle_command("camber", t, t_run, t_end) if camber_fixed is None
+                              else camber_fixed)
             s_cmd = self._slip_command(t, t_run, t_end) if slip_fixed is None else slip_fixed
             qvel = d.qvel
             v = qvel[q_x]
