@@ -17,8 +17,11 @@
 - ``ltx_mujoco_rig_2cm``: the same tire, soil, load, speed and slip in the MuJoCo single-wheel rig
   (``rig_hsstm_basic`` with loose sand: carriage, load and toe/camber joints, wheel-speed servo,
   the coupling between ``mj_step1`` and ``mj_step2``, the controllers, the logging and the HSSTM
-  pass monitor, all in Python per step): CPU rtf of the whole pass (model build and end-of-pass
-  outputs included) and wall rtf of its time stepping alone.
+  pass monitor): CPU rtf of the whole pass (model build and end-of-pass outputs included) and wall
+  rtf of its time stepping alone, with the rig's compiled loop (:mod:`hsstm_mj.rigs.hsstm_rig_fast`,
+  the default) and with the Python path (the same numbers, ``same_drawbar_pull``).
+- ``flat_track_lugre_205``: the 205/60R15 with the LuGre brush in the MuJoCo flat-track rig on
+  rigid ground, compiled loop and Python path.
 
 Times are best-of CPU times (this machine is shared). Run directly
 (``python benchmarks/bench_hsstm_soil.py [--quick]``) for a report.
@@ -182,31 +185,75 @@ def scaling_terrain_extent() -> dict:
     return out
 
 
-def ltx_mujoco_rig_2cm() -> dict:
+def _mujoco_rig_pass(sets: list[str], compiled: bool) -> dict:
+    from hsstm_mj.rigs import hsstm_rig_fast
     from hsstm_mj.run import prepare
+    hsstm_rig_fast.ENABLED = compiled
+    try:
+        prepare("rig_hsstm_basic", sets + ["passes.distance_m=0.05"])._run_pass(0)  # compile/load
+        best = None
+        for _ in range(2 if quick() else 3):
+            sc = prepare("rig_hsstm_basic", sets)
+            t0 = time.thread_time()
+            res = sc._run_pass(0)
+            cpu = time.thread_time() - t0
+            sim = res.metrics["sim_time_s"]
+            if best is None or cpu / sim < best["rtf"]:
+                best = {"rtf": cpu / sim, "rtf_wall_stepping": res.stepping_wall_s / sim,
+                        "simulated_s": sim, "sinkage_m": res.metrics["sinkage_m"],
+                        "drawbar_pull_n": res.metrics["drawbar_pull_n"]}
+    finally:
+        hsstm_rig_fast.ENABLED = True
+    return best
+
+
+def ltx_mujoco_rig_2cm() -> dict:
     sets = ['soil.name="loose_sand_t10"', f"slip.value={SLIP}", f"rig.load_n={LOAD}",
             f"rig.speed_m_per_s={SPEED}", "rig.settle_s=0.3", "rig.accel_s=0.3",
             f"passes.distance_m={0.6 if quick() else 2.0}"]
-    prepare("rig_hsstm_basic", sets + ["passes.distance_m=0.05"])._run_pass(0)   # compile / load
-    best = None
-    for _ in range(2 if quick() else 3):
-        sc = prepare("rig_hsstm_basic", sets)
-        t0 = time.thread_time()
-        res = sc._run_pass(0)
-        cpu = time.thread_time() - t0
-        sim = res.metrics["sim_time_s"]
-        if best is None or cpu / sim < best["rtf"]:
-            best = {"rtf": cpu / sim, "rtf_wall_stepping": res.stepping_wall_s / sim,
-                    "simulated_s": sim, "sinkage_m": res.metrics["sinkage_m"],
-                    "drawbar_pull_n": res.metrics["drawbar_pull_n"]}
+    best = _mujoco_rig_pass(sets, compiled=True)
+    python = _mujoco_rig_pass(sets, compiled=False)
+    best["python_path_rtf"] = python["rtf"]
+    best["python_over_compiled"] = python["rtf"] / best["rtf"]
+    best["same_drawbar_pull"] = float(python["drawbar_pull_n"] == best["drawbar_pull_n"])
     best["target_rtf"] = 0.5
     return best
+
+
+def flat_track_lugre_205() -> dict:
+    """The 205/60R15 with the LuGre brush in the MuJoCo flat-track rig on rigid ground
+    (``flat_track_hsstm_slip`` at 4 kN, the slip ramp over a shorter run): CPU rtf of the pass
+    with the compiled loop and with the Python path."""
+    from hsstm_mj.rigs import hsstm_rig_fast
+    from hsstm_mj.run import prepare
+
+    def case(distance):
+        sets = ["series.loads_n=[4000.0]", f"passes.distance_m={distance}", "scenario.plots=false"]
+        return prepare("flat_track_hsstm_slip", sets).cases[0][1]
+
+    out = {}
+    for compiled in (True, False):
+        hsstm_rig_fast.ENABLED = compiled
+        try:
+            case(0.2)._run_pass(0)                                   # compile / load
+            best = float("inf")
+            for _ in range(2 if quick() else 3):
+                sc = case(2.0 if quick() else 6.0)
+                t0 = time.thread_time()
+                res = sc._run_pass(0)
+                best = min(best, (time.thread_time() - t0) / res.metrics["sim_time_s"])
+        finally:
+            hsstm_rig_fast.ENABLED = True
+        out["rtf" if compiled else "python_path_rtf"] = best
+    out["python_over_compiled"] = out["python_path_rtf"] / out["rtf"]
+    return out
 
 
 def cases():
     return [("ltx_on_soil_2cm", ltx_on_soil_2cm), ("scaling_masses", scaling_masses),
             ("scaling_terrain_extent", scaling_terrain_extent),
-            ("ltx_mujoco_rig_2cm", ltx_mujoco_rig_2cm)]
+            ("ltx_mujoco_rig_2cm", ltx_mujoco_rig_2cm),
+            ("flat_track_lugre_205", flat_track_lugre_205)]
 
 
 if __name__ == "__main__":

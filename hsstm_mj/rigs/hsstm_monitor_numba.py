@@ -64,14 +64,32 @@ def monitor_step(tips, out, rows, n, phi, dt, pitch, active, loaded, last_phi, l
 
 
 @njit(cache=True)
-def bin_belt(angle, radial, lateral, n_bins, sum_r, sum_y, count):
-    """Add one belt sample to the angle bins: mass ``(i, j)`` goes to bin ``rint((angle + pi) /
-    (2 pi / n_bins)) mod n_bins`` of column ``j`` (the masses in row-major order, as
-    ``np.add.at`` would add them)."""
+def sample_belt(x, rim_centre, rim_axis, belt_radius, ylat, n_bins, sum_r, sum_y, count):
+    """Add one sample of :meth:`~hsstm_mj.tire.model.HsstmTire.belt_deflection` to the angle
+    bins: mass ``(i, j)`` goes to bin ``rint((angle + pi) / (2 pi / n_bins)) mod n_bins`` of
+    column ``j``, in row-major order (as ``np.add.at`` would add them).
+
+    ``x`` (n_seg n_elm, 3) are the belt masses, ``rim_centre`` / ``rim_axis`` the rim at the end of
+    the step (:attr:`~hsstm_mj.tire.model.HsstmTire.rim_end`): with ``e_y`` the unit spin axis,
+    ``x_C = normalise(e_y x z)`` and ``z_C = x_C x e_y``, a mass at ``r = x - c`` has the angle
+    ``atan2(r . x_C, -r . z_C)`` from the downward vertical, the radial deflection
+    ``belt_radius - hypot(r . x_C, r . z_C)`` and the lateral one ``r . e_y - ylat[j]``.
+    """
+    ne = ylat.shape[0]
+    inv = 1.0 / math.sqrt(rim_axis[0] ** 2 + rim_axis[1] ** 2 + rim_axis[2] ** 2)
+    eyx, eyy, eyz = rim_axis[0] * inv, rim_axis[1] * inv, rim_axis[2] * inv
+    inv = 1.0 / math.sqrt(eyy * eyy + eyx * eyx)
+    xcx, xcy = eyy * inv, -eyx * inv            # e_y x (0, 0, 1), normalised
+    zcx, zcy, zcz = -eyz * xcy, xcx * eyz, xcx * eyy - xcy * eyx   # x_C x e_y
     dth = 2.0 * math.pi / n_bins
-    for i in range(angle.shape[0]):
-        for j in range(angle.shape[1]):
-            b = int(np.rint((angle[i, j] + math.pi) / dth)) % n_bins
-            sum_r[b, j] += radial[i, j]
-            sum_y[b, j] += lateral[i, j]
-            count[b, j] += 1.0
+    for k in range(x.shape[0]):
+        j = k % ne
+        rx = x[k, 0] - rim_centre[0]
+        ry = x[k, 1] - rim_centre[1]
+        rz = x[k, 2] - rim_centre[2]
+        a = rx * xcx + ry * xcy
+        b = rx * zcx + ry * zcy + rz * zcz
+        b_bin = int(np.rint((math.atan2(a, -b) + math.pi) / dth)) % n_bins
+        sum_r[b_bin, j] += belt_radius - math.hypot(a, b)
+        sum_y[b_bin, j] += rx * eyx + ry * eyy + rz * eyz - ylat[j]
+        count[b_bin, j] += 1.0

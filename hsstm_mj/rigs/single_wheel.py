@@ -27,7 +27,8 @@ from hsstm_mj.coupling.interface import SLIP_SPEED_EPS
 from hsstm_mj.errors import InputError, SimulationBlowUp
 from hsstm_mj.paths import MODELS_DIR
 from hsstm_mj.rigs import hsstm_monitor_numba as hm
-from hsstm_mj.rigs import single_wheel_fast
+from hsstm_mj.rigs import hsstm_rig_fast, single_wheel_fast
+from hsstm_mj.rigs import rig_control_numba as rig_control
 from hsstm_mj.run import write_npz_deterministic
 from hsstm_mj.scenario import Channel, FreeTable, Param, RunResult, Scenario
 from hsstm_mj.soil.params import load_soil
@@ -186,16 +187,30 @@ class HsstmPassMonitor:
         self.last_phi[now] = self.phi
         self.last_pos[rows] = tips["positions"]
         self.loaded = now
-        self._sample_belt(t)
+        self._sample_belt(t, self.sample_reference)
 
-    def _sample_belt(self, t: float) -> None:
+    def _sample_belt(self, t: float, sample=None) -> None:
         """Every ``sample_every`` steps of the window: the belt deflection into the angle bins."""
         if t >= self.t_start:
             if self.k % self.every == 0:
-                d = self.tire.belt_deflection()
-                hm.bin_belt(d["angle_rad"], d["radial_m"], d["lateral_m"], self.n_bins,
-                            self.sum_r, self.sum_y, self.count)
+                (sample or self.sample)()
             self.k += 1
+
+    def sample_reference(self) -> None:
+        """NumPy reference of :meth:`sample` (from :meth:`HsstmTire.belt_deflection`)."""
+        d = self.tire.belt_deflection()
+        b = np.rint((d["angle_rad"] + math.pi) / (2.0 * math.pi / self.n_bins)).astype(int) \
+            % self.n_bins
+        cols = np.broadcast_to(np.arange(b.shape[1]), b.shape)
+        np.add.at(self.sum_r, (b, cols), d["radial_m"])
+        np.add.at(self.sum_y, (b, cols), d["lateral_m"])
+        np.add.at(self.count, (b, cols), 1.0)
+
+    def sample(self) -> None:
+        """Add the belt deflection at the end of the last step to the angle bins."""
+        tire = self.tire
+        hm.sample_belt(tire.x, *tire.rim_end, tire.params.belt_radius, tire.layout.ylat,
+                       self.n_bins, self.sum_r, self.sum_y, self.count)
 
     def metrics(self) -> dict:
         prof = self.profile()
@@ -688,10 +703,7 @@ class SingleWheelRigScenario(Scenario):
         n_steps = int(round(t_end / dt))
         every = c["scenario"]["log_every"]
         n_log = n_steps // every + 1
-        names = ("time", "x", "speed", "Fx", "Fy", "Fz", "Mx", "My", "Mz", "torque", "omega",
-                 "slip_terra", "slip_ratio", "slip_angle", "camber", "sinkage", "patch_area",
-                 "patch_length", "patch_width", "slip_command", "load_command", "bulldozing_force",
-                 "wheel_z", "Fz_world", "F_travel", "F_across")
+        names = rig_control.CHANNELS        # the rows of rec (also the compiled loops')
         rec = np.zeros((len(names), n_log))
         col = {n: i for i, n in enumerate(names)}
         pid = {"i": 0.0, "e_prev": 0.0}
@@ -795,6 +807,13 @@ class SingleWheelRigScenario(Scenario):
                 m_vert=m_vert, grav=grav, kv=kv, kp=kp, ki=ki, kd=kd, r_w=r_w, v_set=v_set,
                 t_settle=t_settle, t_run=t_run, t_end=t_end, want_field=want_field,
                 u_travel=u_travel)
+            n_python_steps = 0
+        elif hsstm_rig_fast.eligible(self, tire):  # the same steps compiled, same numbers
+            state["k"] = hsstm_rig_fast.run_steps(
+                self, k, model, data, tire, monitor, n_steps=n_steps, dof=dof, act=act,
+                wheel_body=wheel_body, every=every, n_log=n_log, rec=rec, extra_rec=extra_rec, W=W,
+                m_vert=m_vert, grav=grav, kv=kv, kp=kp, ki=ki, kd=kd, r_w=r_w, v_set=v_set,
+                t_settle=t_settle, t_run=t_run, t_end=t_end, u_travel=u_travel)
             n_python_steps = 0
         for step in range(n_python_steps):
             if want_field and step == n_steps - 1:

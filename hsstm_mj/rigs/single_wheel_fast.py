@@ -8,7 +8,8 @@ steps run in :func:`hsstm_mj.rigs.single_wheel_numba.rig_steps`, which gives the
 for bit; this module prepares its arrays, allocates terrain tiles when the wheel needs them, raises
 the Python path's errors, and hands the wheel's state back to the :class:`RigidWheel` object.
 
-Every other tire model (Magic Formula, HSSTM) keeps the general Python coupling path.
+The HSSTM tire has its own compiled loop (:mod:`hsstm_mj.rigs.hsstm_rig_fast`); the Magic
+Formula tire keeps the general Python coupling path.
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from hsstm_mj.coupling import frames_numba as fk
 from hsstm_mj.coupling import mujoco_numba
 from hsstm_mj.coupling.interface import SLIP_SPEED_EPS
 from hsstm_mj.errors import SimulationBlowUp
+from hsstm_mj.rigs import rig_control_numba as rc
 from hsstm_mj.rigs import single_wheel_numba as sk
 from hsstm_mj.tread.relaxation import CHIRP_DURATIONS_S, CHIRP_FREQUENCIES_HZ
 from hsstm_mj.wheel import rigid_numba as rk
@@ -33,8 +35,56 @@ def eligible(scenario, tire) -> bool:
 
 
 def _schedule(section: dict, value_key: str, values_key: str):
-    return (sk.SCHEDULE_CODES[section["command"]], float(section[value_key]),
+    """``(kind code, value, values, step_s)`` of a slip / toe / camber command section."""
+    return (rc.SCHEDULE_CODES[section["command"]], float(section[value_key]),
             np.asarray(section[values_key], dtype=float), float(section["step_s"]))
+
+
+def controller_config(scenario, model, data, *, n_icfg: int, n_fcfg: int, n_fst: int, dof: dict,
+                      act: dict, wheel_body: int, every: int, n_log: int, W: float, m_vert: float,
+                      grav: float, kv: float, kp: float, ki: float, kd: float, r_w: float,
+                      v_set: float, t_settle: float, t_run: float, t_end: float,
+                      u_travel: tuple[float, float]):
+    """The configuration and state arrays of a compiled rig loop (``n_*`` entries each) with the
+    controllers' shared block of :mod:`hsstm_mj.rigs.rig_control_numba` filled in, and the
+    slip / toe / camber schedule values: ``(icfg, fcfg, fst, (slip, toe, camber values))``."""
+    c = scenario.cfg
+    icfg = np.zeros(n_icfg, dtype=np.int64)
+    icfg[rc.I_WHEEL_BODY] = wheel_body
+    icfg[rc.I_DOF_X] = dof["carriage_x"]
+    icfg[rc.I_DOF_Z] = dof["load_z"]
+    icfg[rc.I_DOF_SPIN] = dof["wheel_spin"]
+    for key, name in ((rc.I_ACT_SPEED, "carriage_speed"), (rc.I_ACT_LOAD, "load_force"),
+                      (rc.I_ACT_TOE, "toe_servo"), (rc.I_ACT_CAMBER, "camber_servo"),
+                      (rc.I_ACT_TORQUE, "spindle_torque"), (rc.I_ACT_SERVO, "spindle_speed")):
+        icfg[key] = act[name]
+    icfg[rc.I_EVERY] = every
+    icfg[rc.I_N_LOG] = n_log
+    icfg[rc.I_CONTROL] = {"pid": rc.CONTROL_PID, "speed_servo": rc.CONTROL_SERVO,
+                          "free": rc.CONTROL_FREE}[c["slip"]["control"]]
+    icfg[rc.I_DEFINITION] = 0 if c["slip"]["definition"] == "terra" else 1
+    icfg[rc.I_LOAD_ACTIVE] = 1 if c["rig"]["load_mode"] == "active" else 0
+    fcfg = np.zeros(n_fcfg)
+    values = []
+    for sec, value_key, values_key, i_kind, f_value, f_step in (
+            ("slip", "value", "values", rc.I_SLIP_KIND, rc.F_SLIP_VALUE, rc.F_SLIP_STEP),
+            ("toe", "angle_deg", "values_deg", rc.I_TOE_KIND, rc.F_TOE_VALUE, rc.F_TOE_STEP),
+            ("camber", "angle_deg", "values_deg", rc.I_CAMBER_KIND, rc.F_CAMBER_VALUE,
+             rc.F_CAMBER_STEP)):
+        icfg[i_kind], fcfg[f_value], vals, fcfg[f_step] = _schedule(c[sec], value_key, values_key)
+        values.append(vals)
+    fcfg[rc.F_DT] = model.opt.timestep
+    fcfg[rc.F_T_SETTLE], fcfg[rc.F_T_RUN], fcfg[rc.F_T_END] = t_settle, t_run, t_end
+    fcfg[rc.F_ACCEL] = c["rig"]["accel_s"]
+    fcfg[rc.F_V_SET], fcfg[rc.F_W], fcfg[rc.F_M_VERT], fcfg[rc.F_GRAV] = v_set, W, m_vert, grav
+    fcfg[rc.F_LOAD_KP], fcfg[rc.F_LOAD_KI] = c["rig"]["load_kp"], c["rig"]["load_ki"]
+    fcfg[rc.F_KV], fcfg[rc.F_KP], fcfg[rc.F_KI], fcfg[rc.F_KD] = kv, kp, ki, kd
+    fcfg[rc.F_R_RIG] = r_w
+    fcfg[rc.F_UX], fcfg[rc.F_UY] = u_travel
+    fcfg[rc.F_V_EPS] = SLIP_SPEED_EPS
+    fst = np.zeros(n_fst)
+    fst[rc.S_TIME] = data.time
+    return icfg, fcfg, fst, tuple(values)
 
 
 def run_steps(scenario, k_pass: int, model, data, tire: RigidWheel, *, n_steps: int, dof: dict,
@@ -48,50 +98,21 @@ def run_steps(scenario, k_pass: int, model, data, tire: RigidWheel, *, n_steps: 
     tire's extra channels) and returns the number of logged steps. ``coupling.outputs`` is not
     updated (nothing reads it after a pass).
     """
-    c = scenario.cfg
     terrain = scenario.terrain
     spec = terrain.spec
     p = tire.params
-    icfg = np.zeros(sk.N_ICFG, dtype=np.int64)
-    icfg[sk.I_WHEEL_BODY] = wheel_body
-    icfg[sk.I_DOF_X] = dof["carriage_x"]
-    icfg[sk.I_DOF_Z] = dof["load_z"]
-    icfg[sk.I_DOF_SPIN] = dof["wheel_spin"]
-    for key, name in ((sk.I_ACT_SPEED, "carriage_speed"), (sk.I_ACT_LOAD, "load_force"),
-                      (sk.I_ACT_TOE, "toe_servo"), (sk.I_ACT_CAMBER, "camber_servo"),
-                      (sk.I_ACT_TORQUE, "spindle_torque"), (sk.I_ACT_SERVO, "spindle_speed")):
-        icfg[key] = act[name]
-    icfg[sk.I_EVERY] = every
-    icfg[sk.I_N_LOG] = n_log
-    icfg[sk.I_CONTROL] = {"pid": sk.CONTROL_PID, "speed_servo": sk.CONTROL_SERVO,
-                          "free": sk.CONTROL_FREE}[c["slip"]["control"]]
-    icfg[sk.I_DEFINITION] = 0 if c["slip"]["definition"] == "terra" else 1
-    icfg[sk.I_LOAD_ACTIVE] = 1 if c["rig"]["load_mode"] == "active" else 0
-    slip_kind, slip_value, slip_vals, slip_step = _schedule(c["slip"], "value", "values")
-    toe_kind, toe_value, toe_vals, toe_step = _schedule(c["toe"], "angle_deg", "values_deg")
-    cam_kind, cam_value, cam_vals, cam_step = _schedule(c["camber"], "angle_deg", "values_deg")
-    icfg[sk.I_SLIP_KIND], icfg[sk.I_TOE_KIND], icfg[sk.I_CAMBER_KIND] = slip_kind, toe_kind, cam_kind
+    icfg, fcfg, fst, (slip_vals, toe_vals, cam_vals) = controller_config(
+        scenario, model, data, n_icfg=sk.N_ICFG, n_fcfg=sk.N_FCFG, n_fst=sk.N_FST, dof=dof, act=act,
+        wheel_body=wheel_body, every=every, n_log=n_log, W=W, m_vert=m_vert, grav=grav, kv=kv,
+        kp=kp, ki=ki, kd=kd, r_w=r_w, v_set=v_set, t_settle=t_settle, t_run=t_run, t_end=t_end,
+        u_travel=u_travel)
     icfg[sk.I_BULLDOZING] = 1 if p.bulldozing else 0
     icfg[sk.I_FIELD_STEP] = n_steps - 1 if want_field else -1
     icfg[sk.I_TILE], icfg[sk.I_NX], icfg[sk.I_NY] = spec.tile_nodes, spec.nx, spec.ny
-    fcfg = np.zeros(sk.N_FCFG)
-    fcfg[sk.F_DT] = model.opt.timestep
-    fcfg[sk.F_T_SETTLE], fcfg[sk.F_T_RUN], fcfg[sk.F_T_END] = t_settle, t_run, t_end
-    fcfg[sk.F_ACCEL] = c["rig"]["accel_s"]
-    fcfg[sk.F_V_SET], fcfg[sk.F_W], fcfg[sk.F_M_VERT], fcfg[sk.F_GRAV] = v_set, W, m_vert, grav
-    fcfg[sk.F_LOAD_KP], fcfg[sk.F_LOAD_KI] = c["rig"]["load_kp"], c["rig"]["load_ki"]
-    fcfg[sk.F_KV], fcfg[sk.F_KP], fcfg[sk.F_KI], fcfg[sk.F_KD] = kv, kp, ki, kd
-    fcfg[sk.F_R_RIG], fcfg[sk.F_RADIUS], fcfg[sk.F_WIDTH] = r_w, p.radius_m, p.width_m
+    fcfg[sk.F_RADIUS], fcfg[sk.F_WIDTH] = p.radius_m, p.width_m
     fcfg[sk.F_R_EFF] = tire.effective_radius_m
-    fcfg[sk.F_SLIP_VALUE], fcfg[sk.F_SLIP_STEP] = slip_value, slip_step
-    fcfg[sk.F_TOE_VALUE], fcfg[sk.F_TOE_STEP] = toe_value, toe_step
-    fcfg[sk.F_CAMBER_VALUE], fcfg[sk.F_CAMBER_STEP] = cam_value, cam_step
     fcfg[sk.F_X_MIN], fcfg[sk.F_Y_MIN], fcfg[sk.F_SPACING] = spec.x_min_m, spec.y_min_m, spec.spacing_m
     fcfg[sk.F_Z0_MAX] = terrain.z0_max
-    fcfg[sk.F_UX], fcfg[sk.F_UY] = u_travel
-    fcfg[sk.F_V_EPS] = SLIP_SPEED_EPS
-    fst = np.zeros(sk.N_FST)
-    fst[sk.S_TIME] = data.time
     ist = np.zeros(sk.N_IST, dtype=np.int64)
     ist[sk.J_N_PREV] = tire._n_prev
     if tire._patch is not None:
@@ -142,7 +163,7 @@ def run_steps(scenario, k_pass: int, model, data, tire: RigidWheel, *, n_steps: 
         if want_field and ist[sk.J_STEP] >= n_steps - 1:
             tire.record_field = True
         terrain.version += int(ist[sk.J_STEP])
-    t = fst[sk.S_TIME]
+    t = fst[rc.S_TIME]
     if status < 0:
         centre = data.xpos[wheel_body].copy()
         if status == sk.SANK:

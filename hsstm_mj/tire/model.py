@@ -139,16 +139,32 @@ class HsstmTire(TireModel):
         return n
 
     # ------------------------------------------------------------------ stepping
+    def step_constants(self, dt: float) -> tuple[int, np.ndarray]:
+        """``(substeps, lateral-bending factor)`` for MuJoCo steps of ``dt`` (cached)."""
+        per_dt = self._per_dt.get(dt)
+        if per_dt is None:
+            nsub = self.substeps(dt)
+            per_dt = self._per_dt[dt] = (nsub, lateral_factor(self.layout, dt / nsub))
+        return per_dt
+
+    def blowup_error(self, dt: float) -> SimulationBlowUp:
+        """The error of a step of ``dt`` whose summary flags a blow-up (``S_BLOWUP``)."""
+        lay = self.layout
+        k = int(self.summary[sk.S_BLOWUP]) - 1
+        where = f"mass {k} (segment {k // lay.n_elm}, lateral {k % lay.n_elm})" if k >= 0 \
+            else "spindle wrench"
+        return SimulationBlowUp(
+            f"HSSTM tire '{self.params.name}' at t = {self.time + dt:.6g} s: {where} left the "
+            f"tire (non-finite or beyond 4 belt radii from the rim) after {self.substeps(dt)} "
+            f"substeps of {dt / self.substeps(dt):.3g} s; check the stiffness / damping values "
+            "and the ground")
+
     def advance(self, wheel: WheelState, terrain, dt: float) -> np.ndarray:
         """Advance the structure over ``dt``; returns the raw summary vector (``S_*`` indices)."""
         if not self._ready:
             self.reset(wheel, terrain)
         lay = self.layout
-        per_dt = self._per_dt.get(dt)
-        if per_dt is None:
-            nsub = self.substeps(dt)
-            per_dt = self._per_dt[dt] = (nsub, lateral_factor(self.layout, dt / nsub))
-        nsub, latfac = per_dt
+        nsub, latfac = self.step_constants(dt)
         gcode, gpar, tarr = self._ground(wheel, terrain)
         position = np.ascontiguousarray(wheel.position, dtype=float)
         rotation = np.ascontiguousarray(wheel.rotation, dtype=float)
@@ -161,13 +177,7 @@ class HsstmTire(TireModel):
                    self._rows, self._owner, self._out, self._gq, latfac)
         s = self.summary
         if s[sk.S_BLOWUP] != 0.0:
-            k = int(s[sk.S_BLOWUP]) - 1
-            where = f"mass {k} (segment {k // lay.n_elm}, lateral {k % lay.n_elm})" if k >= 0 \
-                else "spindle wrench"
-            raise SimulationBlowUp(
-                f"HSSTM tire '{self.params.name}' at t = {self.time + dt:.6g} s: {where} left the "
-                f"tire (non-finite or beyond 4 belt radii from the rim) after {nsub} substeps of "
-                f"{dt / nsub:.3g} s; check the stiffness / damping values and the ground")
+            raise self.blowup_error(dt)
         self.time += dt
         out = np.empty(on.N_STEP_OUT)
         on.step_output(s, position, rotation, velocity, angular_velocity, dt,

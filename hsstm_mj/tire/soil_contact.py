@@ -201,10 +201,15 @@ class SoilTire(HsstmTire):
             self._bound_terrain = terrain
         s = super().advance(wheel, terrain, dt)
         if self.lpar[sc.D_STATUS] != 0.0:
-            raise SimulationBlowUp(f"HSSTM tire '{self.params.name}' at t = {self.time:.6g} s: a "
-                                   f"tread footprint reached unallocated terrain (wheel at "
-                                   f"{np.round(wheel.position, 3).tolist()})")
+            raise self.status_error(wheel.position)
+        terrain.version += 1          # the law wrote the node states (hfield mirrors re-sync)
         return s
+
+    def status_error(self, position) -> SimulationBlowUp:
+        """The error of a step whose soil law flagged a footprint off the allocated terrain."""
+        return SimulationBlowUp(f"HSSTM tire '{self.params.name}' at t = {self.time:.6g} s: a "
+                                f"tread footprint reached unallocated terrain (wheel at "
+                                f"{np.round(position, 3).tolist()})")
 
     def _channels(self, s: np.ndarray) -> tuple[float, dict]:
         _, extra = super()._channels(s)

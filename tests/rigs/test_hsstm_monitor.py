@@ -3,7 +3,11 @@
 Reference: :meth:`HsstmPassMonitor.update_reference` (the NumPy version built on
 :meth:`HsstmTire.contact_tips`), fed the same tire states. The counters (entries, chatter,
 re-contacts, tip pairs) must be equal; the force and squared-error sums agree to round-off (1e-12
-relative: the same terms summed in another order); the contact memory afterwards is identical.
+relative: the same terms summed in another order); the contact memory afterwards is identical;
+the belt-deflection bins (:meth:`HsstmPassMonitor.sample` against
+:meth:`HsstmPassMonitor.sample_reference`, the NumPy binning of :meth:`HsstmTire.belt_deflection`)
+hold the same counts and sums to 1e-9 m (the same deflections from differently ordered dot
+products).
 """
 import math
 
@@ -44,6 +48,9 @@ def test_compiled_monitor_matches_numpy_reference():
     assert np.array_equal(fast.loaded, ref.loaded)
     assert np.array_equal(fast.last_phi, ref.last_phi)
     assert np.array_equal(fast.last_pos, ref.last_pos)
+    assert fast.count.sum() > 0 and np.array_equal(fast.count, ref.count)
+    assert np.allclose(fast.sum_r, ref.sum_r, rtol=0.0, atol=1e-9)
+    assert np.allclose(fast.sum_y, ref.sum_y, rtol=0.0, atol=1e-9)
     m_fast, m_ref = fast.metrics(), ref.metrics()
     for key, val in m_ref.items():
         if math.isnan(val):
