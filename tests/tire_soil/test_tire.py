@@ -219,3 +219,22 @@ def test_state_round_trip_continues_identically(tmp_path):
     second = [tire2.step(wheel(k), grid2, 1e-3).force_world for k in range(100, 130)]
     np.testing.assert_allclose(second, first, rtol=1e-9, atol=1e-6)
     assert np.linalg.norm(first[-1]) > 1000.0
+
+
+def test_every_step_marks_the_terrain_changed():
+    """Viewer and video mirror the terrain into MuJoCo's hfield when its change counter moves
+    (``HFieldMirror.sync``): the SoilTire writes node states every step, so every step must move it
+    (the rut is then redrawn as the tire passes, not only when new tiles are allocated)."""
+    from hsstm_mj.coupling.interface import WheelState
+    p = load_tire(LTX)
+    r0 = p.unloaded_radius
+    tire, grid = SoilTire(p), _grid(0.02, length=2.0)
+    tire.reset(WheelState(np.array([0.0, 0.0, r0 - 0.03]), np.eye(3), np.zeros(3), np.zeros(3),
+                          0.0), grid)
+    h0 = grid.height(np.array([0.0]), np.array([0.0]))[0]
+    v0 = grid.version
+    for k in range(40):
+        tire.step(WheelState(np.array([0.0, 0.0, r0 - 0.03]), np.eye(3), np.zeros(3), np.zeros(3),
+                             k * 1e-3), grid, 1e-3)
+        assert grid.version == v0 + k + 1
+    assert grid.height(np.array([0.0]), np.array([0.0]))[0] < h0 - 1e-3    # a rut under the tire
