@@ -13,6 +13,8 @@
   the LTX at the default discretisation rolling freely on rigid ground through
   :meth:`HsstmTire.step` at 1 ms steps (single-wheel rig, no MuJoCo), with the rigid bristle law
   and with the LuGre brush. Target <= 0.25.
+- ``rtf_ltx_mujoco_rig``: the same rolling in the MuJoCo single-wheel rig through its compiled
+  loop (:mod:`hsstm_mj.rigs.hsstm_rig_fast`: no Python per step), bristle law and LuGre brush.
 - ``dissertation_timing_case``: the dissertation's 8.2 case, free rolling on rigid ground for 10 s
   simulated with 600 masses (1800 DOF, 120 x 5); CPU time (``--quick``: 1 s simulated, x 10).
 - ``force_kernel_speedup``: the numba force kernel against its NumPy reference, same state.
@@ -230,6 +232,33 @@ def rtf_ltx_rolling() -> dict:
     return out
 
 
+def rtf_ltx_mujoco_rig() -> dict:
+    """The ``rtf_ltx_rolling`` case (LTX, free rolling at 10 m/s under 5 kN, rigid flat ground) in
+    the MuJoCo single-wheel rig (``rig_hsstm_basic`` on rigid ground, spindle free) through the
+    rig's compiled loop: CPU rtf of the pass (model build and end-of-pass outputs included) and
+    the wall rtf of its time stepping, for the bristle law and the LuGre brush."""
+    from hsstm_mj.run import prepare
+    dist = 6.0 if quick() else 20.0
+    base = ["terrain.deformable=false", f"rig.load_n={LOAD}", f"rig.speed_m_per_s={SPEED}",
+            'slip.control="free"', "rig.settle_s=0.2", "rig.accel_s=0.3", "scenario.plots=false"]
+    out = {}
+    for tag, law in (("", []), ("lugre_", ['wheel.contact_law="lugre"'])):
+        prepare("rig_hsstm_basic", base + law + ["passes.distance_m=0.2"])._run_pass(0)   # load
+        best = None
+        for _ in range(2 if quick() else 3):
+            sc = prepare("rig_hsstm_basic", base + law + [f"passes.distance_m={dist}"])
+            t0 = time.thread_time()
+            res = sc._run_pass(0)
+            cpu = time.thread_time() - t0
+            sim = res.metrics["sim_time_s"]
+            if best is None or cpu / sim < best[0]:
+                best = (cpu / sim, res.stepping_wall_s / sim)
+        out[f"{tag}rtf"], out[f"{tag}rtf_wall_stepping"] = best
+    out["simulated_s"] = sim
+    out["target_rtf"] = 0.25
+    return out
+
+
 def dissertation_timing_case() -> dict:
     p = load_tire(LTX).replace(n_seg=120, n_elm=5)
     sim = 1.0 if quick() else 10.0
@@ -273,6 +302,7 @@ def force_kernel_speedup() -> dict:
 
 def cases():
     return [("ns_per_mass_substep", ns_per_mass_substep), ("rtf_ltx_rolling", rtf_ltx_rolling),
+            ("rtf_ltx_mujoco_rig", rtf_ltx_mujoco_rig),
             ("dissertation_timing_case", dissertation_timing_case),
             ("force_kernel_speedup", force_kernel_speedup)]
 

@@ -6,7 +6,8 @@ Independent reference: the Python path (``TireCoupling`` + ``HsstmTire.step`` / 
 order, so every channel, metric and HSSTM end output must be identical bit for bit (tolerance 0):
 on soil with the speed servo and the PID with active load control, over crossing passes (terrain
 tiles allocated mid-pass, the soil both leave behind and its change counter compared too), on rigid ground with the LuGre
-brush and scripted slip / toe / camber schedules; the errors it raises must be the Python path's.
+brush and scripted slip / toe / camber schedules, and with a chirp toe command and the slip PID
+on the vehicle-dynamics slip; the errors it raises must be the Python path's.
 """
 import numpy as np
 import pytest
@@ -30,6 +31,11 @@ CASES = {
         "terrain.deformable=false", "wheel.contact_law=\"lugre\"", "slip.command=\"ramp\"",
         "slip.values=[0.0, 0.1]", "toe.command=\"steps\"", "toe.values_deg=[0.0, 2.0]",
         "toe.step_s=0.1", "camber.angle_deg=2.0", "slip.definition=\"vd\""]),
+    "rigid_chirp_pid_kappa": ("rig_hsstm_basic", [   # the chirp needs two frequency segments
+        "rig.settle_s=0.1", "rig.accel_s=0.1", "passes.distance_m=7.0", "scenario.plots=false",
+        "terrain.deformable=false", "toe.command=\"chirp\"", "toe.angle_deg=1.0",
+        "slip.control=\"pid\"", "slip.definition=\"vd\"", "slip.value=0.05",
+        "rig.load_mode=\"active\""]),
 }
 
 
