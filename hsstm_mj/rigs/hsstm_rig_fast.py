@@ -18,6 +18,7 @@ from hsstm_mj.coupling import mujoco_numba
 from hsstm_mj.errors import SimulationBlowUp
 from hsstm_mj.rigs import hsstm_rig_numba as hk
 from hsstm_mj.rigs import rig_control_numba as rc
+from hsstm_mj.rigs import single_wheel_fast
 from hsstm_mj.rigs.single_wheel_fast import controller_config
 from hsstm_mj.terrain.grid import TerrainGrid
 from hsstm_mj.tire import output_numba as on
@@ -115,8 +116,9 @@ def run_steps(scenario, k_pass: int, model, data, tire: HsstmTire, monitor, *, n
                 if block is not None:
                     ist[hk.J_TI0], ist[hk.J_TI1], ist[hk.J_TJ0], ist[hk.J_TJ1] = block
                 tarr = terrain.arrays()
+            n_end = min(n_steps, int(ist[hk.J_STEP]) + single_wheel_fast.CHUNK_STEPS)
             status = hk.hsstm_rig_steps(
-                m_ptr, d_ptr, n_steps, pending, data.xpos, data.xmat, data.xipos, data.qpos,
+                m_ptr, d_ptr, n_end, pending, data.xpos, data.xmat, data.xipos, data.qpos,
                 data.qvel, data.ctrl, data.xfrc_applied, icfg, fcfg, fst, ist, slip_vals, toe_vals,
                 cam_vals, chirp_f, chirp_d, tire.x, tire.v, tire.f, tire.nrm, tire.wrench0,
                 tire.tip_state, tire.cand, tire.prev_cand, lay.LI, lay.LF, lay.tab, lay.cth,
@@ -127,6 +129,9 @@ def run_steps(scenario, k_pass: int, model, data, tire: HsstmTire, monitor, *, n
                 tire._step_out = step_out      # the sample reads the rim at the end of the step
                 monitor.sample()
                 pending = 0                    # the next step starts with its mj_step1
+                continue
+            if status == hk.DONE and ist[hk.J_STEP] < n_steps:
+                pending = 0                    # the next chunk
                 continue
             if status != hk.NEED_REGION:
                 break

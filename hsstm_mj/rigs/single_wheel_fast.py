@@ -27,6 +27,9 @@ from hsstm_mj.wheel.rigid import RigidWheel
 
 #: use the compiled loop whenever it applies (tests switch it off to compare with the Python path)
 ENABLED = True
+#: steps per call of a compiled rig loop: between calls Python handles signals (Ctrl-C interrupts
+#: a long pass within a fraction of a second instead of at its end)
+CHUNK_STEPS = 2000
 
 
 def eligible(scenario, tire) -> bool:
@@ -136,7 +139,8 @@ def run_steps(scenario, k_pass: int, model, data, tire: RigidWheel, *, n_steps: 
             ist[sk.J_REGION] = 0 if block is None else 1
             if block is not None:
                 ist[sk.J_TI0], ist[sk.J_TI1], ist[sk.J_TJ0], ist[sk.J_TJ1] = block
-            status = sk.rig_steps(m_ptr, d_ptr, n_steps, pending, data.xpos, data.xmat,
+            n_end = min(n_steps, int(ist[sk.J_STEP]) + CHUNK_STEPS)
+            status = sk.rig_steps(m_ptr, d_ptr, n_end, pending, data.xpos, data.xmat,
                                   data.xipos, data.qpos, data.qvel, data.ctrl, data.xfrc_applied,
                                   icfg, fcfg, fst, ist, slip_vals, toe_vals, cam_vals, chirp_f,
                                   chirp_d, terrain.arrays(), terrain.soil_vector, tire._wr,
@@ -145,6 +149,9 @@ def run_steps(scenario, k_pass: int, model, data, tire: RigidWheel, *, n_steps: 
             if status == rk.WORK_TOO_SMALL:
                 tire.grow_work(int(tire._out[rk.O_NCONTACT]))
                 pending = 1
+                continue
+            if status == sk.DONE and ist[sk.J_STEP] < n_steps:
+                pending = 0                    # the next chunk
                 continue
             if status != sk.NEED_REGION:
                 break

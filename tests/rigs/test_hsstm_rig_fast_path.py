@@ -3,17 +3,18 @@
 Independent reference: the Python path (``TireCoupling`` + ``HsstmTire.step`` / ``SoilTire.step``
 + the rig's Python controllers, logging and ``HsstmPassMonitor.update``). The compiled loop
 (:mod:`hsstm_mj.rigs.hsstm_rig_fast`) performs the same floating-point operations in the same
-order, so every channel, metric and HSSTM end output must be identical bit for bit (tolerance 0):
-on soil with the speed servo and the PID with active load control, over crossing passes (terrain
-tiles allocated mid-pass, the soil both leave behind and its change counter compared too), on rigid ground with the LuGre
-brush and scripted slip / toe / camber schedules, and with a chirp toe command and the slip PID
-on the vehicle-dynamics slip; the errors it raises must be the Python path's.
+order, so every channel, metric and HSSTM end output must be identical bit for bit (tolerance 0),
+with the loop called in chunks of 97 steps: on soil with the speed servo and the PID with active
+load control; over crossing passes (terrain tiles allocated mid-pass; the soil both leave behind
+and its change counter compared too); on rigid ground with the LuGre brush and scripted slip /
+toe / camber schedules; with a chirp toe command and the slip PID on the vehicle-dynamics slip.
+The errors it raises must be the Python path's.
 """
 import numpy as np
 import pytest
 
 from hsstm_mj.errors import SimulationBlowUp
-from hsstm_mj.rigs import hsstm_rig_fast
+from hsstm_mj.rigs import hsstm_rig_fast, single_wheel_fast
 from hsstm_mj.run import prepare
 
 SOIL = ["rig.settle_s=0.15", "rig.accel_s=0.1", "passes.distance_m=0.1", "scenario.plots=false",
@@ -54,6 +55,8 @@ def _same(a, b, what):
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_compiled_loop_equals_python_path(case, monkeypatch):
+    # short chunks: the loop is re-entered every 97 steps (mid-window, mid-sample interval)
+    monkeypatch.setattr(single_wheel_fast, "CHUNK_STEPS", 97)
     name, sets = CASES[case]
     sc_f, sc_p = prepare(name, sets), prepare(name, sets)
     for k in range(sc_f.cfg["passes"]["count"]):

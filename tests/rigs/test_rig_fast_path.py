@@ -6,7 +6,7 @@ Independent references:
   same floating-point operations in the same order, so every channel and metric must be identical
   bit for bit (tolerance 0), including multi-pass runs that cross (terrain tiles allocated
   mid-pass), scripted toe / camber / slip schedules, active load control and the Wong-Reece stress
-  option, and the errors it raises;
+  option, with the loop called in chunks of 97 steps, and the errors it raises;
 - the scalar soil law :func:`hsstm_mj.soil.laws_numba.normal_pressure` (itself checked against the
   NumPy reference in tests/soil): the kernel inlines the Bekker branch with a ``z_u ** n`` cache, so
   each loaded node's new pressure and history must equal the scalar law applied to the node's
@@ -45,6 +45,8 @@ def _pass(sets, fast, monkeypatch, k=0, sc=None):
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_compiled_loop_equals_python_path(case, monkeypatch):
+    # short chunks: the loop is re-entered every 97 steps
+    monkeypatch.setattr(single_wheel_fast, "CHUNK_STEPS", 97)
     sets = SHORT + CASES[case]
     n_pass = 2 if case == "crossing_passes" else 1
     sc_f = prepare("rig_rigid_basic", sets)
