@@ -90,7 +90,7 @@ def test_hsstm_passes_are_eligible_unless_observed(monkeypatch):
 
 
 def test_compiled_loop_raises_the_python_paths_error(monkeypatch):
-    # 1 MN on muskeg: the tire sinks through the rig's travel within a few steps
+    # 1 MN on muskeg: the structure blows up within a few steps (the blow-up check's message)
     sets = SOIL + ["soil.name=\"muskeg_petawawa\"", "rig.load_n=1e6", "slip.control=\"free\""]
     msgs = []
     for fast in (True, False):
@@ -98,4 +98,4 @@ def test_compiled_loop_raises_the_python_paths_error(monkeypatch):
         with pytest.raises(SimulationBlowUp) as err:
             prepare("rig_hsstm_basic", sets)._run_pass(0)
         msgs.append(str(err.value))
-    assert msgs[0] == msgs[1]
+    assert msgs[0] == msgs[1] and "left the tire" in msgs[0]
