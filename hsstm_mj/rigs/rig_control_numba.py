@@ -61,7 +61,7 @@ def schedule_value(kind, value, values, step_s, t, t0, t1, chirp_f, chirp_d):
     return values[k] + (u - k) * (values[k + 1] - values[k])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def rig_controllers(ctrl, qvel, icfg, fcfg, fst, slip_vals, toe_vals, camber_vals, chirp_f,
                     chirp_d, t, wheel_load, slip_terra, slip_kappa):
     """The rig's controllers at time ``t`` (``controllers`` of ``_run_pass``): writes ``ctrl``,
@@ -115,7 +115,7 @@ def rig_controllers(ctrl, qvel, icfg, fcfg, fst, slip_vals, toe_vals, camber_val
     return s_cmd, torque, v, om
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def log_rig_channels(rec, kk, t, qpos, icfg, fcfg, frames, force_world, s_cmd, torque, v, om,
                      wheel_z, sinkage, patch_area, patch_length, patch_width, bulldozing):
     """Column ``kk`` of ``rec`` (rows :data:`CHANNELS`): the rig's state, the tire's W-axis
@@ -146,7 +146,7 @@ def log_rig_channels(rec, kk, t, qpos, icfg, fcfg, frames, force_world, s_cmd, t
     rec[25, kk] = fy * fcfg[F_UX] - fx * fcfg[F_UY]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def tiles_allocated(cx, cy, reach, x_min, y_min, inv_spacing, nx, ny, tile, ist, j_block):
     """The cache test of :meth:`hsstm_mj.terrain.grid.TerrainGrid.ensure_region` for the square
     ``(cx, cy) +- reach`` [m] on a grid with node (0, 0) at ``(x_min, y_min)``: True when its nodes
