@@ -1,4 +1,5 @@
-"""Single-wheel rig with the rigid wheel: real-time factor and where a step's time goes.
+"""Single-wheel rig with the rigid wheel: real-time factor and where a step's time goes; the Magic
+Formula tyre on the flat track (``rig.mf_flat_track``: compiled loop against the Python path).
 
 ``hsstm bench rig``. Each case runs one pass of ``rig_rigid_basic`` twice in the same process: on
 the compiled fast path (:mod:`hsstm_mj.rigs.single_wheel_fast`, the default) and on the general
@@ -220,6 +221,43 @@ def rigid_wheel_2cm():
     return _case(BASE + [f"passes.distance_m={d}", "terrain.spacing_m=0.02"])
 
 
+def mf_flat_track() -> dict:
+    """The Magic Formula tyre (TVD3 reference, 205/60R15) on the flat track, 4 kN, slip ramp
+    (``flat_track_mf_slip``): CPU rtf of the pass on the rig's compiled Magic Formula loop
+    (:mod:`hsstm_mj.rigs.mf_rig_fast`) and on the Python coupling path, and the largest channel
+    difference between them relative to the channel's range."""
+    from hsstm_mj.rigs import mf_rig_fast
+
+    def case(distance):
+        sets = ["series.loads_n=[4000.0]", f"passes.distance_m={distance}", "scenario.plots=false"]
+        return prepare("flat_track_mf_slip", sets).cases[0][1]
+
+    out, runs = {}, {}
+    for compiled in (True, False):
+        mf_rig_fast.ENABLED = compiled
+        try:
+            case(0.2)._run_pass(0)                                   # compile / load
+            best = float("inf")
+            for _ in range(2 if quick() else 3):
+                t0 = time.thread_time()
+                res = case(4.0 if quick() else 10.0)._run_pass(0)
+                best = min(best, (time.thread_time() - t0) / res.metrics["sim_time_s"])
+            runs[compiled] = res
+        finally:
+            mf_rig_fast.ENABLED = True
+        out["rtf" if compiled else "python_path_rtf"] = best
+    out["speedup_vs_python_path"] = out["python_path_rtf"] / out["rtf"]
+    worst = 0.0
+    for name, ch in runs[False].channels.items():
+        a, b = runs[True].channels[name].values, ch.values
+        ok = ~np.isnan(b)
+        if ok.any():
+            scale = max(float(np.max(np.abs(b[ok]))), 1e-30)
+            worst = max(worst, float(np.max(np.abs(a[ok] - b[ok]))) / scale)
+    out["max_channel_difference_rel"] = worst
+    return out
+
+
 def cases():
     return [("rigid_wheel_1cm", rigid_wheel_1cm), ("rigid_wheel_small_1cm", rigid_wheel_small_1cm),
-            ("rigid_wheel_2cm", rigid_wheel_2cm)]
+            ("rigid_wheel_2cm", rigid_wheel_2cm), ("mf_flat_track", mf_flat_track)]

@@ -18,12 +18,10 @@ Python side raises the Python path's exceptions).
 """
 from __future__ import annotations
 
-import math
-
 from numba import njit
 
 from hsstm_mj.coupling import frames_numba as fk
-from hsstm_mj.coupling.mujoco_numba import OBJ_XBODY, mj_objectVelocity, mj_step1, mj_step2
+from hsstm_mj.coupling.mujoco_numba import mj_step1
 from hsstm_mj.rigs import hsstm_monitor_numba as hm
 from hsstm_mj.rigs import rig_control_numba as rc
 from hsstm_mj.tire import output_numba as on
@@ -88,6 +86,7 @@ def hsstm_rig_steps(m_ptr, d_ptr, n_end, pending, xpos, xmat, xipos, qpos, qvel,
     level = icfg[I_LEVEL] == 1
     frames = step_out[on.O_FRAMES:]
     force = step_out[on.O_FORCE:on.O_FORCE + 3]
+    moment = step_out[on.O_MOMENT:on.O_MOMENT + 3]
     while ist[J_STEP] < n_end:
         step = ist[J_STEP]
         t = fst[rc.S_TIME]
@@ -100,13 +99,7 @@ def hsstm_rig_steps(m_ptr, d_ptr, n_end, pending, xpos, xmat, xipos, qpos, qvel,
                 ist, J_REGION):
             return NEED_REGION
         # ---- wheel state (TireCoupling.wheel_state)
-        mj_objectVelocity(m_ptr, d_ptr, OBJ_XBODY, wb, res.ctypes.data, 0)
-        for q in range(3):
-            position[q] = xpos[wb, q]
-            velocity[q] = res[3 + q]
-            angvel[q] = res[q]
-            for p in range(3):
-                rotation[q, p] = xmat[wb, 3 * q + p]
+        rc.wheel_state(m_ptr, d_ptr, wb, xpos, xmat, res, position, rotation, velocity, angvel)
         # ---- the tire (HsstmTire.advance / SoilTire.advance, HsstmTire.step)
         if soil:
             for q in range(3):
@@ -122,19 +115,8 @@ def hsstm_rig_steps(m_ptr, d_ptr, n_end, pending, xpos, xmat, xipos, qpos, qvel,
         fst[S_PWORK] += summary[sk.S_PWORK]
         if soil and lpar[sc.D_STATUS] != 0.0:
             return SOIL_STATUS
-        # ---- wrench at the body COM (wrench_at_com)
-        fx = step_out[on.O_FORCE]
-        fy = step_out[on.O_FORCE + 1]
-        fz = step_out[on.O_FORCE + 2]
-        ax_ = position[0] - xipos[wb, 0]
-        ay_ = position[1] - xipos[wb, 1]
-        az_ = position[2] - xipos[wb, 2]
-        xfrc[wb, 0] = fx
-        xfrc[wb, 1] = fy
-        xfrc[wb, 2] = fz
-        xfrc[wb, 3] = step_out[on.O_MOMENT] + ay_ * fz - az_ * fy
-        xfrc[wb, 4] = step_out[on.O_MOMENT + 1] + az_ * fx - ax_ * fz
-        xfrc[wb, 5] = step_out[on.O_MOMENT + 2] + ax_ * fy - ay_ * fx
+        rc.wrench_at_com(xfrc, wb, xipos, position, force, moment)
+        fz = force[2]
         # ---- controllers and logging (rig_control_numba; the soil channels of SoilTire.patch)
         s_cmd, torque, vq, om = rc.rig_controllers(
             ctrl, qvel, icfg, fcfg, fst, slip_vals, toe_vals, camber_vals, chirp_f, chirp_d, t,
@@ -166,10 +148,8 @@ def hsstm_rig_steps(m_ptr, d_ptr, n_end, pending, xpos, xmat, xipos, qpos, qvel,
                 ext[14, kk] = lpar[sc.D_SINK]
                 ext[15, kk] = summary[sk.S_PMAX]
             ist[J_K] = kk + 1
-        mj_step2(m_ptr, d_ptr)
-        t_now = t + dt
-        fst[rc.S_TIME] = t_now
-        ist[J_STEP] = step + 1
+        sank = rc.end_step(m_ptr, d_ptr, fst, ist, J_STEP, step, t, qpos, icfg, fcfg)
+        t_now = fst[rc.S_TIME]
         # ---- the pass monitor (HsstmPassMonitor.update)
         need_sample = False
         if icfg[I_MONITOR] == 1:
@@ -184,8 +164,7 @@ def hsstm_rig_steps(m_ptr, d_ptr, n_end, pending, xpos, xmat, xipos, qpos, qvel,
             if active:
                 need_sample = ist[J_MON_K] % icfg[I_MON_EVERY] == 0
                 ist[J_MON_K] += 1
-        zq = qpos[icfg[rc.I_DOF_Z]]
-        if not math.isfinite(zq) or zq < -1.1:
+        if sank:
             return SANK
         if need_sample:
             return NEED_SAMPLE

@@ -1,12 +1,14 @@
-"""The single-wheel rig's controllers and channel log, compiled: shared by the rig's compiled loops.
+"""What the single-wheel rig's compiled loops share: controllers, channel log, wheel state, COM
+wrench, terrain-region test and the end of a step.
 
-Both fast paths of :meth:`hsstm_mj.rigs.single_wheel.SingleWheelRigScenario._run_pass` (the rigid
-wheel's :mod:`hsstm_mj.rigs.single_wheel_numba` and the HSSTM tire's
-:mod:`hsstm_mj.rigs.hsstm_rig_numba`) run the same controllers (carriage speed ramp, dead-weight
-or PI load control, toe / camber / slip schedules, wheel-speed servo or slip PID) and log the same
-channels. The configuration and state arrays of both loops start with the block laid out here;
-each loop appends its own entries after ``N_ICFG`` / ``N_FCFG`` / ``N_FST``. Every expression is
-the Python path's, in the same order (bit-identical results).
+The fast paths of :meth:`hsstm_mj.rigs.single_wheel.SingleWheelRigScenario._run_pass` (the rigid
+wheel's :mod:`hsstm_mj.rigs.single_wheel_numba`, the HSSTM tire's
+:mod:`hsstm_mj.rigs.hsstm_rig_numba` and the Magic Formula tyre's
+:mod:`hsstm_mj.rigs.mf_rig_numba`) run the same controllers (carriage speed ramp, dead-weight or PI
+load control, toe / camber / slip schedules, wheel-speed servo or slip PID) and log the same
+channels. Their configuration and state arrays start with the block laid out here; each loop
+appends its own entries after ``N_ICFG`` / ``N_FCFG`` / ``N_FST``. Every expression is the Python
+path's, in the same order (bit-identical results); the functions are inlined into the loops.
 """
 from __future__ import annotations
 
@@ -15,6 +17,7 @@ import math
 from numba import njit
 
 from hsstm_mj.coupling import frames_numba as fk
+from hsstm_mj.coupling.mujoco_numba import OBJ_XBODY, mj_objectVelocity, mj_step2
 
 # integer configuration (shared block)
 (I_WHEEL_BODY, I_DOF_X, I_DOF_Z, I_DOF_SPIN, I_ACT_SPEED, I_ACT_LOAD, I_ACT_TOE, I_ACT_CAMBER,
@@ -161,3 +164,45 @@ def tiles_allocated(cx, cy, reach, x_min, y_min, inv_spacing, nx, ny, tile, ist,
         return True
     return (ist[j_block] == 1 and i0 // tile >= ist[j_block + 1] and i1 // tile <= ist[j_block + 2]
             and j0 // tile >= ist[j_block + 3] and j1 // tile <= ist[j_block + 4])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def wrench_at_com(xfrc, body, xipos, centre, force, moment):
+    """``xfrc_applied[body]``: the wheel-centre wrench moved to the body COM,
+    ``T = M + (centre - xipos) x F`` (:func:`hsstm_mj.coupling.hook.wrench_at_com`)."""
+    fx, fy, fz = force[0], force[1], force[2]
+    ax_ = centre[0] - xipos[body, 0]
+    ay_ = centre[1] - xipos[body, 1]
+    az_ = centre[2] - xipos[body, 2]
+    xfrc[body, 0] = fx
+    xfrc[body, 1] = fy
+    xfrc[body, 2] = fz
+    xfrc[body, 3] = moment[0] + ay_ * fz - az_ * fy
+    xfrc[body, 4] = moment[1] + az_ * fx - ax_ * fz
+    xfrc[body, 5] = moment[2] + ax_ * fy - ay_ * fx
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def end_step(m_ptr, d_ptr, fst, ist, j_step, step, t, qpos, icfg, fcfg):
+    """``mj_step2``, the rig's clock (``fst``) and step counter ``ist[j_step]``; True when the
+    load slide left its travel (the wheel sank through the rig: ``load_z`` below -1.1 m or not
+    finite)."""
+    mj_step2(m_ptr, d_ptr)
+    fst[S_TIME] = t + fcfg[F_DT]
+    ist[j_step] = step + 1
+    zq = qpos[icfg[I_DOF_Z]]
+    return not math.isfinite(zq) or zq < -1.1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def wheel_state(m_ptr, d_ptr, body, xpos, xmat, res, position, rotation, velocity, angvel):
+    """The wheel's pose and twist after ``mj_step1`` (:meth:`hsstm_mj.coupling.hook.TireCoupling.
+    wheel_state`): centre, rotation (3, 3), velocity of the body origin and angular velocity
+    (world; ``mj_objectVelocity`` into the work array ``res``)."""
+    mj_objectVelocity(m_ptr, d_ptr, OBJ_XBODY, body, res.ctypes.data, 0)
+    for q in range(3):
+        position[q] = xpos[body, q]
+        velocity[q] = res[3 + q]
+        angvel[q] = res[q]
+        for p in range(3):
+            rotation[q, p] = xmat[body, 3 * q + p]

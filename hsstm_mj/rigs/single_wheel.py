@@ -27,7 +27,7 @@ from hsstm_mj.coupling.interface import SLIP_SPEED_EPS
 from hsstm_mj.errors import InputError, SimulationBlowUp
 from hsstm_mj.paths import MODELS_DIR
 from hsstm_mj.rigs import hsstm_monitor_numba as hm
-from hsstm_mj.rigs import hsstm_rig_fast, single_wheel_fast
+from hsstm_mj.rigs import hsstm_rig_fast, mf_rig_fast, single_wheel_fast
 from hsstm_mj.rigs import rig_control_numba as rig_control
 from hsstm_mj.run import write_npz_deterministic
 from hsstm_mj.scenario import Channel, FreeTable, Param, RunResult, Scenario
@@ -807,6 +807,13 @@ class SingleWheelRigScenario(Scenario):
                 m_vert=m_vert, grav=grav, kv=kv, kp=kp, ki=ki, kd=kd, r_w=r_w, v_set=v_set,
                 t_settle=t_settle, t_run=t_run, t_end=t_end, want_field=want_field,
                 u_travel=u_travel)
+            n_python_steps = 0
+        elif mf_rig_fast.eligible(self, tire):  # the same steps compiled, to round-off
+            state["k"] = mf_rig_fast.run_steps(
+                self, k, model, data, tire, n_steps=n_steps, dof=dof, act=act,
+                wheel_body=wheel_body, every=every, n_log=n_log, rec=rec, extra_rec=extra_rec, W=W,
+                m_vert=m_vert, grav=grav, kv=kv, kp=kp, ki=ki, kd=kd, r_w=r_w, v_set=v_set,
+                t_settle=t_settle, t_run=t_run, t_end=t_end, u_travel=u_travel)
             n_python_steps = 0
         elif hsstm_rig_fast.eligible(self, tire):  # the same steps compiled, same numbers
             state["k"] = hsstm_rig_fast.run_steps(

@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 
 from hsstm_mj.coupling import frames_numba as fk
-from hsstm_mj.coupling.mujoco_numba import OBJ_XBODY, mj_objectVelocity, mj_step1, mj_step2
+from hsstm_mj.coupling.mujoco_numba import OBJ_XBODY, mj_objectVelocity, mj_step1
 from hsstm_mj.rigs import rig_control_numba as rc
 from hsstm_mj.wheel import rigid_numba as rk
 
@@ -130,17 +130,7 @@ def rig_steps(m_ptr, d_ptr, n_end, pending, xpos, xmat, xipos, qpos, qvel, ctrl,
         spin = omega[0] * axis[0] + omega[1] * axis[1] + omega[2] * axis[2]
         fk.output_frames(axis, normal, kout[0:3], kout[3:6], centre, kout[6:9], vel, spin,
                          fcfg[F_R_EFF], fcfg[rc.F_V_EPS], frames)
-        # ---- wrench at the body COM (wrench_at_com)
-        ax_ = centre[0] - xipos[wb, 0]
-        ay_ = centre[1] - xipos[wb, 1]
-        az_ = centre[2] - xipos[wb, 2]
-        fx, fy, fz = kout[0], kout[1], kout[2]
-        xfrc[wb, 0] = fx
-        xfrc[wb, 1] = fy
-        xfrc[wb, 2] = fz
-        xfrc[wb, 3] = kout[3] + ay_ * fz - az_ * fy
-        xfrc[wb, 4] = kout[4] + az_ * fx - ax_ * fz
-        xfrc[wb, 5] = kout[5] + ax_ * fy - ay_ * fx
+        rc.wrench_at_com(xfrc, wb, xipos, centre, kout[0:3], kout[3:6])
         # ---- controllers and logging (rig_control_numba)
         s_cmd, torque, v, om = rc.rig_controllers(
             ctrl, qvel, icfg, fcfg, fst, slip_vals, toe_vals, camber_vals, chirp_f, chirp_d, t,
@@ -159,10 +149,6 @@ def rig_steps(m_ptr, d_ptr, n_end, pending, xpos, xmat, xipos, qpos, qvel, ctrl,
             ext[6, kk] = kout[rk.O_NCONTACT]
             ext[7, kk] = b
             ist[J_K] = kk + 1
-        mj_step2(m_ptr, d_ptr)
-        fst[rc.S_TIME] = t + dt
-        ist[J_STEP] = step + 1
-        zq = qpos[icfg[rc.I_DOF_Z]]
-        if not math.isfinite(zq) or zq < -1.1:
+        if rc.end_step(m_ptr, d_ptr, fst, ist, J_STEP, step, t, qpos, icfg, fcfg):
             return SANK
     return DONE

@@ -252,6 +252,12 @@ class TerrainGrid:
             -math.inf if tj0 == 0 else y0 + (tj0 * t + 2) * h,
             math.inf if tj1 == j_last // t else y0 + ((tj1 + 1) * t - 3) * h)
 
+    @property
+    def constant_height(self) -> float | None:
+        """Height of every node [m] of a rigid grid built with one number (it stays flat); None
+        for a deformable grid or a varying initial height."""
+        return None if self.deformable else self._base_const
+
     def allocated_block(self) -> tuple[int, int, int, int] | None:
         """Tile block ``(ti0, ti1, tj0, tj1)`` of the last :meth:`ensure_region` call that allocated
         (requests inside it return at once), or ``None`` before the first."""

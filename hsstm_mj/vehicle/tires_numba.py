@@ -70,7 +70,8 @@ W_FLAGS = 23          # MF validity flags of the step (magic_formula_numba.FLAG_
 W_IN_CONTACT = 24     # 1.0 in contact, 0.0 airborne
 W_FX_SS, W_FY_SS, W_MZ_SS = 25, 26, 27   # steady-state (unlagged) values
 W_SIGMA_KAPPA, W_SIGMA_ALPHA = 28, 29    # relaxation lengths used [m]
-N_WOUT = 30
+W_R_LOADED = 30       # loaded radius, centre to the ground plane in the wheel plane [m] (inf: none)
+N_WOUT = 31
 
 
 @numba.njit(cache=True, inline="always")
@@ -115,6 +116,7 @@ def mf_wheel(par, cfg, state, p0, p1, p2, y0, y1, y2, v0, v1, v2, w0, w1, w2, gr
     xn = math.sqrt(xc0 * xc0 + xc1 * xc1)
     airborne = xn < 1e-3
     r_loaded = math.inf
+    zc0 = zc1 = zc2 = 0.0
     if not airborne:
         xc0, xc1 = xc0 / xn, xc1 / xn
         zc0 = xc1 * s2
@@ -129,8 +131,14 @@ def mf_wheel(par, cfg, state, p0, p1, p2, y0, y1, y2, v0, v1, v2, w0, w1, w2, gr
         for i in range(N_WOUT):
             out[i] = 0.0
         out[W_OMEGA] = omega
-        out[W_CONTACT], out[W_CONTACT + 1], out[W_CONTACT + 2] = p0, p1, p2
+        if math.isinf(r_loaded):        # wheel plane parallel to the ground: the centre
+            out[W_CONTACT], out[W_CONTACT + 1], out[W_CONTACT + 2] = p0, p1, p2
+        else:                           # the ground point below, as MagicFormulaTire reports it
+            out[W_CONTACT] = p0 - r_loaded * zc0
+            out[W_CONTACT + 1] = p1 - r_loaded * zc1
+            out[W_CONTACT + 2] = p2 - r_loaded * zc2
         out[W_RE] = free_r
+        out[W_R_LOADED] = r_loaded
         return
     cx = p0 - r_loaded * zc0
     cy = p1 - r_loaded * zc1
@@ -206,6 +214,7 @@ def mf_wheel(par, cfg, state, p0, p1, p2, y0, y1, y2, v0, v1, v2, w0, w1, w2, gr
     out[W_IN_CONTACT] = 1.0
     out[W_FX_SS], out[W_FY_SS], out[W_MZ_SS] = fx_ss, fy_ss, mz_ss
     out[W_SIGMA_KAPPA], out[W_SIGMA_ALPHA] = sig_k, sig_a
+    out[W_R_LOADED] = r_loaded
 
 
 @numba.njit(cache=True)
