@@ -84,7 +84,7 @@ def run_steps(scenario, k_pass: int, model, data, tire: HsstmTire, monitor, *, n
         icfg[hk.I_TILE], icfg[hk.I_NX], icfg[hk.I_NY] = spec.tile_nodes, spec.nx, spec.ny
         fcfg[hk.F_X_MIN], fcfg[hk.F_Y_MIN] = spec.x_min_m, spec.y_min_m
         fcfg[hk.F_SPACING] = spec.spacing_m
-        fcfg[hk.F_REACH] = 1.2 * tire.params.unloaded_radius     # HsstmTire._ground's request
+        fcfg[hk.F_REACH] = tire.REGION_RADII * tire.params.unloaded_radius  # as _ground
     fst[hk.S_TIRE_TIME] = tire.time
     fst[hk.S_PWORK] = tire.pressure_work
     ist = np.zeros(hk.N_IST, dtype=np.int64)

@@ -46,13 +46,8 @@ def _patch_coefficients(tire: MagicFormulaTire) -> np.ndarray:
     k = np.zeros(mk.N_PATCH)
     k[mk.K_R0], k[mk.K_WIDTH], k[mk.K_FNOMIN] = p.UNLOADED_RADIUS, p.WIDTH, p.FNOMIN
     if p.is_mf52:
-        import math
-        qa1, qa2 = p.Q_A1, p.Q_A2
-        if qa1 == 0.0 and qa2 == 0.0:
-            y = math.log10(p.UNLOADED_RADIUS * p.VERTICAL_STIFFNESS / p.FNOMIN)
-            qa1 = -0.0388 * y ** 3 + 0.2509 * y ** 2 - 0.6283 * y + 0.6279
-            qa2 = 1.693 * qa1 ** 2
-        k[mk.K_MF52], k[mk.K_QA1], k[mk.K_QA2] = 1.0, qa1, qa2
+        k[mk.K_MF52] = 1.0
+        k[mk.K_QA1], k[mk.K_QA2] = tire.mf52_patch_coefficients()
     else:
         k[mk.K_KZ] = p.VERTICAL_STIFFNESS * (1.0 + p.PFZ1 * tire._dpi)
         k[mk.K_QRA1], k[mk.K_QRA2], k[mk.K_QRB1], k[mk.K_QRB2] = p.Q_RA1, p.Q_RA2, p.Q_RB1, p.Q_RB2
@@ -86,6 +81,7 @@ def run_steps(scenario, k_pass: int, model, data, tire: MagicFormulaTire, *, n_s
             np.empty(fk.N_OUT_WHEEL))
     chirp_f = np.asarray(CHIRP_FREQUENCIES_HZ, dtype=float)
     chirp_d = np.asarray(CHIRP_DURATIONS_S, dtype=float)
+    patch, mf_out = _patch_coefficients(tire), np.empty(N_OUT)
     m_ptr, d_ptr = model._address, data._address
     status = mk.DONE
     try:
@@ -94,7 +90,7 @@ def run_steps(scenario, k_pass: int, model, data, tire: MagicFormulaTire, *, n_s
             status = mk.mf_rig_steps(
                 m_ptr, d_ptr, n_end, data.xpos, data.xmat, data.xipos, data.qpos, data.qvel,
                 data.ctrl, data.xfrc_applied, icfg, fcfg, fst, ist, slip_vals, toe_vals, cam_vals,
-                chirp_f, chirp_d, par, cfg, state, _patch_coefficients(tire), np.empty(N_OUT), wout,
+                chirp_f, chirp_d, par, cfg, state, patch, mf_out, wout,
                 *work, rec, ext)
             if status != mk.DONE:
                 break

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from hsstm_mj.coupling import frames_numba as fk
@@ -72,8 +73,7 @@ def mf_rig_steps(m_ptr, d_ptr, n_end, xpos, xmat, xipos, qpos, qvel, ctrl, xfrc,
     every = icfg[rc.I_EVERY]
     n_log = icfg[rc.I_N_LOG]
     gh = fcfg[F_GROUND_H]
-    normal = rotation[0, :] * 0.0
-    normal[2] = 1.0
+    normal = np.array([0.0, 0.0, 1.0])          # the flat ground's
     force = wout[tn.W_FORCE:tn.W_FORCE + 3]
     moment = wout[tn.W_MOMENT:tn.W_MOMENT + 3]
     while ist[J_STEP] < n_end:

@@ -102,13 +102,16 @@ class HsstmTire(TireModel):
         self._refresh_forces(wheel, terrain)
         self._ready = True
 
+    #: the terrain tiles allocated each step: a square of this many unloaded radii around the rim
+    REGION_RADII = 1.2
+
     def _ground(self, wheel: WheelState, terrain):
         if terrain is None:          # no ground: a plane far below (no tip is ever a candidate)
             terrain = _NO_GROUND
         if isinstance(terrain, GroundShape):
             return terrain.code, terrain.params, terrain._dummy
         if hasattr(terrain, "ensure_region"):
-            r = 1.2 * self.params.unloaded_radius
+            r = self.REGION_RADII * self.params.unloaded_radius
             x, y, _ = wheel.position.tolist()
             terrain.ensure_region(x - r, x + r, y - r, y + r)
             if hasattr(terrain, "arrays"):          # a terrain grid (resolve_ground's first case)

@@ -174,6 +174,17 @@ class MagicFormulaTire(TireModel):
                   - (p.Q_FCY * fy / fz0) ** 2) * (1.0 + p.PFZ1 * self._dpi))
         return max(fcorr * (self._qfz1 * x + p.Q_FZ2 * x * x) * fz0, 0.0)
 
+    def mf52_patch_coefficients(self) -> tuple[float, float]:
+        """``(Q_A1, Q_A2)`` of the MF 5.2 contact-patch length, from the file or, when both are
+        zero, from the vertical stiffness (MFeval ``calculateContactPatch``)."""
+        p = self.params
+        qa1, qa2 = p.Q_A1, p.Q_A2
+        if qa1 == 0.0 and qa2 == 0.0:
+            y = math.log10(p.UNLOADED_RADIUS * p.VERTICAL_STIFFNESS / p.FNOMIN)
+            qa1 = -0.0388 * y ** 3 + 0.2509 * y ** 2 - 0.6283 * y + 0.6279
+            qa2 = 1.693 * qa1 ** 2
+        return qa1, qa2
+
     def contact_patch(self, fz: float) -> tuple[float, float]:
         """Half length ``a`` and half width ``b`` of the contact patch [m] (MFeval
         ``calculateContactPatch``: MF 6.1 paper eqs 9-10; MF 5.2 manual)."""
@@ -182,11 +193,7 @@ class MagicFormulaTire(TireModel):
             return 0.0, 0.0
         r0, w = p.UNLOADED_RADIUS, p.WIDTH
         if p.is_mf52:
-            qa1, qa2 = p.Q_A1, p.Q_A2
-            if qa1 == 0.0 and qa2 == 0.0:
-                y = math.log10(r0 * p.VERTICAL_STIFFNESS / p.FNOMIN)
-                qa1 = -0.0388 * y ** 3 + 0.2509 * y ** 2 - 0.6283 * y + 0.6279
-                qa2 = 1.693 * qa1 ** 2
+            qa1, qa2 = self.mf52_patch_coefficients()
             return r0 * (qa2 * fz / p.FNOMIN + qa1 * math.sqrt(fz / p.FNOMIN)), 0.5 * w
         x = fz / (p.VERTICAL_STIFFNESS * (1.0 + p.PFZ1 * self._dpi) * r0)
         a = r0 * (p.Q_RA2 * x + p.Q_RA1 * math.sqrt(x))
