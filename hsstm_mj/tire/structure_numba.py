@@ -369,15 +369,20 @@ def explicit_forces(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, 
                 L = 1.0 / il
                 t = kx * (L - l0) + cx * rate
                 energy += 0.5 * kx * (L - l0) ** 2
+                t *= il
+                f[k, 0] += t * bx
+                f[k, 1] += t * by
+                f[k, 2] += t * bz
+                f[kp, 0] -= t * bx
+                f[kp, 1] -= t * by
+                f[kp, 2] -= t * bz
             else:
-                t = tref
-            t *= il
-            f[k, 0] += t * bx
-            f[k, 1] += t * by
-            f[k, 2] += t * bz
-            f[kp, 0] -= t * bx
-            f[kp, 1] -= t * by
-            f[kp, 2] -= t * bz
+                # the pre-tension of both chords at k, gathered (no scatter to kp)
+                tb = tref * il
+                ta = tref * chord[km, 3]
+                f[k, 0] += tb * bx - ta * ax
+                f[k, 1] += tb * by - ta * ay
+                f[k, 2] += tb * bz - ta * az
             # in-plane bending (signed turning angle about the spin axis); implicit otherwise
             if include_axial:
                 energy += _bend(v, f, km, k, kp, ax, ay, az, bx, by, bz, eyx, eyy, eyz, kb, cb,
@@ -790,8 +795,7 @@ def implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, 
                                        + 6.0 * W[W_WQ, i, j] - 4.0 * W[W_WQ, ip, j]
                                        + W[W_WQ, ip2, j])
     # ---- banded solves, all strips at once
-    penta_factor(W[W_BD], W[W_BE], W[W_BG], bfac)
-    penta_solve(bfac, W[W_BRHS])
+    penta_factor_solve(W[W_BD], W[W_BE], W[W_BG], bfac, W[W_BRHS])
     if latb:
         penta_solve(latfac, W[W_LRR])
     cyclic_solve(a_diag, W[W_AOFF], W[W_ARHS], W[W_MU], W[W_Y], W[W_Z], W[W_CP], W[W_DP],
@@ -823,28 +827,34 @@ def implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, 
             W[W_PX, i, j] = dvx * etx + dvy * ety + dvz * etz
             W[W_PY, i, j] = dvx * eyx + dvy * eyy + dvz * eyz
             W[W_PZ, i, j] = dvx * erx + dvy * ery + dvz * erz
-    # ---- the belt chains P_b^-1 M along e_t, e_y, e_r, all segments at once
-    for q in range(3):
-        Zq = W[W_PX + q]
-        for i in range(ns):
-            Zq[i, 0] *= beltfac[2 * q + 1, 0]
-        for j in range(1, ne):
-            pj = beltfac[2 * q + 1, j]
-            cj = beltfac[2 * q, j]
-            for i in range(ns):
-                Zq[i, j] = Zq[i, j] * pj - cj * Zq[i, j - 1]
-        for j in range(ne - 2, -1, -1):
-            cj = beltfac[2 * q, j]
-            for i in range(ns):
-                Zq[i, j] -= cj * Zq[i, j + 1]
-    # ---- the update of every mass
+    # ---- the belt chains P_b^-1 M along e_t, e_y, e_r, all segments at once, and the update
+    # of every mass as soon as its increment is final (back substitution, j descending)
+    Zt = W[W_PX]
+    Zy = W[W_PY]
+    Zr = W[W_PZ]
     for i in range(ns):
-        etx, ety, etz, erx, ery, erz = _segment_frame(et, er, i)
-        for j in range(ne):
+        Zt[i, 0] *= beltfac[1, 0]
+        Zy[i, 0] *= beltfac[3, 0]
+        Zr[i, 0] *= beltfac[5, 0]
+    for j in range(1, ne):
+        pt, py_, pr = beltfac[1, j], beltfac[3, j], beltfac[5, j]
+        ct, cy, cr = beltfac[0, j], beltfac[2, j], beltfac[4, j]
+        for i in range(ns):
+            Zt[i, j] = Zt[i, j] * pt - ct * Zt[i, j - 1]
+            Zy[i, j] = Zy[i, j] * py_ - cy * Zy[i, j - 1]
+            Zr[i, j] = Zr[i, j] * pr - cr * Zr[i, j - 1]
+    for j in range(ne - 1, -1, -1):
+        ct, cy, cr = beltfac[0, j], beltfac[2, j], beltfac[4, j]
+        for i in range(ns):
+            if j < ne - 1:
+                Zt[i, j] -= ct * Zt[i, j + 1]
+                Zy[i, j] -= cy * Zy[i, j + 1]
+                Zr[i, j] -= cr * Zr[i, j + 1]
+            etx, ety, etz, erx, ery, erz = _segment_frame(et, er, i)
             k = i * ne + j
-            zt = W[W_PX, i, j]
-            zy = W[W_PY, i, j]
-            zr = W[W_PZ, i, j]
+            zt = Zt[i, j]
+            zy = Zy[i, j]
+            zr = Zr[i, j]
             dvx = zt * etx + zy * eyx + zr * erx
             dvy = zt * ety + zy * eyy + zr * ery
             dvz = zt * etz + zy * eyz + zr * erz
@@ -969,14 +979,108 @@ def penta_solve(F, r):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def penta_factor_solve(d, e, g, F, r):
+    """:func:`penta_factor` followed by :func:`penta_solve` of ``r`` in three passes (the matrix
+    changes every substep, so it is solved as it is factorised): the factorisation and the forward
+    substitution of ``r`` and of the two border columns, row by row; the back substitution of the
+    three; the Schur complement and the border correction of ``r``. The same operations as the
+    two functions (``F`` receives the same factors), with fewer passes over the rows.
+    """
+    n = d.shape[0]
+    nb = d.shape[1]
+    m = n - 2
+    l1 = F[0]
+    l2 = F[1]
+    dd = F[2]
+    z1 = F[3]
+    z2 = F[4]
+    # rows 0 and 1: the pivots and the border columns' right-hand sides there
+    for s in range(nb):
+        dd[0, s] = 1.0 / d[0, s]
+        l1[0, s] = 0.0
+        l2[0, s] = 0.0
+        l1[1, s] = e[0, s] * dd[0, s]
+        l2[1, s] = 0.0
+        dd[1, s] = 1.0 / (d[1, s] - l1[1, s] * e[0, s])
+        z1[0, s] = g[n - 2, s]
+        z2[0, s] = e[n - 1, s]
+        z1[1, s] = -l1[1, s] * z1[0, s]
+        z2[1, s] = g[n - 1, s] - l1[1, s] * z2[0, s]
+        r[1, s] -= l1[1, s] * r[0, s]
+    # factor row i and forward-substitute the three right-hand sides there (not yet scaled by
+    # the inverse pivots, as in _band_solve); the border columns are zero but at 0, 1, m-2, m-1
+    for i in range(2, m):
+        for s in range(nb):
+            a2 = g[i - 2, s] * dd[i - 2, s]
+            u = e[i - 1, s] - l1[i - 1, s] * g[i - 2, s]
+            a1 = u * dd[i - 1, s]
+            l2[i, s] = a2
+            l1[i, s] = a1
+            dd[i, s] = 1.0 / (d[i, s] - a1 * u - a2 * g[i - 2, s])
+            b1 = g[n - 4, s] if i == m - 2 else 0.0
+            b1 = e[n - 3, s] if i == m - 1 else b1
+            b2 = g[n - 3, s] if i == m - 1 else 0.0
+            z1[i, s] = b1 - (a1 * z1[i - 1, s] + a2 * z1[i - 2, s])
+            z2[i, s] = b2 - (a1 * z2[i - 1, s] + a2 * z2[i - 2, s])
+            r[i, s] -= a1 * r[i - 1, s] + a2 * r[i - 2, s]
+    # back substitution of the three
+    for s in range(nb):
+        z1[m - 1, s] *= dd[m - 1, s]
+        z2[m - 1, s] *= dd[m - 1, s]
+        r[m - 1, s] *= dd[m - 1, s]
+        z1[m - 2, s] = z1[m - 2, s] * dd[m - 2, s] - l1[m - 1, s] * z1[m - 1, s]
+        z2[m - 2, s] = z2[m - 2, s] * dd[m - 2, s] - l1[m - 1, s] * z2[m - 1, s]
+        r[m - 2, s] = r[m - 2, s] * dd[m - 2, s] - l1[m - 1, s] * r[m - 1, s]
+    for i in range(m - 3, -1, -1):
+        for s in range(nb):
+            p = dd[i, s]
+            c1 = l1[i + 1, s]
+            c2 = l2[i + 2, s]
+            z1[i, s] = z1[i, s] * p - (c1 * z1[i + 1, s] + c2 * z1[i + 2, s])
+            z2[i, s] = z2[i, s] * p - (c1 * z2[i + 1, s] + c2 * z2[i + 2, s])
+            r[i, s] = r[i, s] * p - (c1 * r[i + 1, s] + c2 * r[i + 2, s])
+    # Schur complement of the last two unknowns and the border correction
+    for s in range(nb):
+        F[6, 0, s] = g[n - 2, s]
+        F[6, 1, s] = g[n - 4, s]
+        F[6, 2, s] = e[n - 3, s]
+        F[6, 3, s] = e[n - 1, s]
+        F[6, 4, s] = g[n - 1, s]
+        F[6, 5, s] = g[n - 3, s]
+        c00 = d[n - 2, s] - (g[n - 2, s] * z1[0, s] + g[n - 4, s] * z1[m - 2, s]
+                             + e[n - 3, s] * z1[m - 1, s])
+        c01 = e[n - 2, s] - (g[n - 2, s] * z2[0, s] + g[n - 4, s] * z2[m - 2, s]
+                             + e[n - 3, s] * z2[m - 1, s])
+        c11 = d[n - 1, s] - (e[n - 1, s] * z2[0, s] + g[n - 1, s] * z2[1, s]
+                             + g[n - 3, s] * z2[m - 1, s])
+        F[5, 0, s] = c00
+        F[5, 1, s] = c01
+        F[5, 2, s] = c11
+        b0 = r[n - 2, s] - (g[n - 2, s] * r[0, s] + g[n - 4, s] * r[m - 2, s]
+                            + e[n - 3, s] * r[m - 1, s])
+        b1 = r[n - 1, s] - (e[n - 1, s] * r[0, s] + g[n - 1, s] * r[1, s]
+                            + g[n - 3, s] * r[m - 1, s])
+        det = c00 * c11 - c01 * c01
+        x0 = (b0 * c11 - c01 * b1) / det
+        x1 = (c00 * b1 - c01 * b0) / det
+        r[n - 2, s] = x0
+        r[n - 1, s] = x1
+    for i in range(m):
+        for s in range(nb):
+            r[i, s] -= z1[i, s] * r[n - 2, s] + z2[i, s] * r[n - 1, s]
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def cyclic_solve(a, b, r1, r2, y, z, cp, ip, up):
     """Solve symmetric cyclic tridiagonal systems (one per column) for two right-hand sides; the
     solutions overwrite ``r1`` and ``r2``.
 
     Constant diagonal ``a``; ``b[e, s]`` couples ``e`` and ``e + 1`` of system ``s`` (``b[n-1]``
-    couples ``n-1`` and ``0``). Sherman-Morrison on the Thomas algorithm (the elimination and the
-    correction vector once, then each right-hand side); ``y``, ``z``, ``cp``, ``ip`` (inverse
-    pivots), ``up`` are work arrays shaped like ``r1``.
+    couples ``n-1`` and ``0``). Sherman-Morrison on the Thomas algorithm: the elimination, the
+    correction vector ``z`` and the two right-hand sides go through the rows together (one forward
+    and one backward pass), then each right-hand side gets its correction. ``y``, ``z``, ``cp``,
+    ``ip`` (inverse pivots), ``up`` are work arrays shaped like ``r1`` (the substitutions run in
+    place; rows 0 and 1 of ``y`` receive the two right-hand sides' correction factors).
     """
     n = r1.shape[0]
     nb = r1.shape[1]
@@ -986,44 +1090,38 @@ def cyclic_solve(a, b, r1, r2, y, z, cp, ip, up):
         ip[0, s] = inv
         cp[0, s] = b[0, s] * inv
         up[0, s] = gamma * inv
+        r1[0, s] *= inv
+        r2[0, s] *= inv
     for e in range(1, n):
         last = e == n - 1
         for s in range(nb):
             corner = b[n - 1, s]
             de = a - corner * corner / gamma if last else a
-            inv = 1.0 / (de - b[e - 1, s] * cp[e - 1, s])
+            bp = b[e - 1, s]
+            inv = 1.0 / (de - bp * cp[e - 1, s])
             ip[e, s] = inv
             cp[e, s] = 0.0 if last else b[e, s] * inv
             ue = corner if last else 0.0
-            up[e, s] = (ue - b[e - 1, s] * up[e - 1, s]) * inv
+            up[e, s] = (ue - bp * up[e - 1, s]) * inv
+            r1[e, s] = (r1[e, s] - bp * r1[e - 1, s]) * inv
+            r2[e, s] = (r2[e, s] - bp * r2[e - 1, s]) * inv
     for s in range(nb):
         z[n - 1, s] = up[n - 1, s]
     for e in range(n - 2, -1, -1):
         for s in range(nb):
-            z[e, s] = up[e, s] - cp[e, s] * z[e + 1, s]
-    _cyclic_substitute(b, r1, y, z, cp, ip, gamma)
-    _cyclic_substitute(b, r2, y, z, cp, ip, gamma)
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _cyclic_substitute(b, r, y, z, cp, ip, gamma):
-    """Forward / back substitution of one right-hand side of :func:`cyclic_solve` and its
-    Sherman-Morrison correction; overwrites ``r``."""
-    n = r.shape[0]
-    nb = r.shape[1]
-    for s in range(nb):
-        y[0, s] = r[0, s] * ip[0, s]
-    for e in range(1, n):
-        for s in range(nb):
-            y[e, s] = (r[e, s] - b[e - 1, s] * y[e - 1, s]) * ip[e, s]
-    for e in range(n - 2, -1, -1):
-        for s in range(nb):
-            y[e, s] -= cp[e, s] * y[e + 1, s]
+            c = cp[e, s]
+            z[e, s] = up[e, s] - c * z[e + 1, s]
+            r1[e, s] -= c * r1[e + 1, s]
+            r2[e, s] -= c * r2[e + 1, s]
     for s in range(nb):
         cg = b[n - 1, s] / gamma
-        fact = (y[0, s] + cg * y[n - 1, s]) / (1.0 + z[0, s] + cg * z[n - 1, s])
-        for e in range(n):
-            r[e, s] = y[e, s] - fact * z[e, s]
+        den = 1.0 + z[0, s] + cg * z[n - 1, s]
+        y[0, s] = (r1[0, s] + cg * r1[n - 1, s]) / den
+        y[1, s] = (r2[0, s] + cg * r2[n - 1, s]) / den
+    for e in range(n):
+        for s in range(nb):
+            r1[e, s] -= y[0, s] * z[e, s]
+            r2[e, s] -= y[1, s] * z[e, s]
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
