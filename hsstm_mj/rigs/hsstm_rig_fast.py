@@ -24,7 +24,7 @@ from hsstm_mj.terrain.grid import TerrainGrid
 from hsstm_mj.tire import output_numba as on
 from hsstm_mj.tire import soil_contact_numba as sc
 from hsstm_mj.tire import structure_numba as sk
-from hsstm_mj.tire.ground_shapes import GROUND_GRID, GroundShape
+from hsstm_mj.tire.ground_shapes import GROUND_GRID, GroundShape, flat_plane_of
 from hsstm_mj.tire.model import _NO_GPAR, HsstmTire
 from hsstm_mj.tire.soil_contact import SoilTire
 from hsstm_mj.tread.relaxation import CHIRP_DURATIONS_S, CHIRP_FREQUENCIES_HZ
@@ -74,8 +74,9 @@ def run_steps(scenario, k_pass: int, model, data, tire: HsstmTire, monitor, *, n
     icfg[hk.I_LEVEL] = 1 if tire._level_ground_frame else 0
     icfg[hk.I_NTIP] = lay.n_tip
     fcfg[hk.F_R0] = tire.params.unloaded_radius
-    if isinstance(terrain, GroundShape):
-        gcode, gpar, tarr = terrain.code, terrain.params, terrain._dummy
+    shape = terrain if isinstance(terrain, GroundShape) else flat_plane_of(terrain)
+    if shape is not None:            # a ground shape, or the plane of a flat rigid grid (_ground)
+        gcode, gpar, tarr = shape.code, shape.params, shape._dummy
         fcfg[hk.F_SPACING] = 1.0
     else:
         spec = terrain.spec

@@ -268,6 +268,18 @@ class GroundShape:
         return z, q[:, 1:4]
 
 
+def flat_plane_of(terrain) -> "GroundShape | None":
+    """The plane of a rigid terrain grid built with one height
+    (:attr:`hsstm_mj.terrain.grid.TerrainGrid.constant_height`), else ``None``.
+
+    The grid's query there is the bilinear interpolation of that one height, normal ``+z``: the
+    plane gives the same gap and normal without allocating tiles or interpolating (the HSSTM tire
+    uses it on flat rigid ground, :meth:`hsstm_mj.tire.model.HsstmTire._ground`).
+    """
+    height = getattr(terrain, "constant_height", None)
+    return None if height is None else GroundShape.flat(height)
+
+
 def resolve_ground(terrain, near_point=None) -> tuple[int, np.ndarray, TerrainArrays]:
     """Turn a ``terrain`` argument into ``(code, gpar, terrain_arrays)`` for :func:`ground_query`.
 

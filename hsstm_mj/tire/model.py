@@ -17,7 +17,7 @@ from hsstm_mj.errors import InputError, SimulationBlowUp
 from hsstm_mj.tire import output_numba as on
 from hsstm_mj.tire import structure_numba as sk
 from hsstm_mj.tire.contact_numba import ContactLaw, get_contact_law
-from hsstm_mj.tire.ground_shapes import GROUND_GRID, GroundShape, resolve_ground
+from hsstm_mj.tire.ground_shapes import GROUND_GRID, GroundShape, flat_plane_of, resolve_ground
 from hsstm_mj.tire.params import TireParams, load_tire
 from hsstm_mj.tire.structure import (TireLayout, build_layout, lateral_factor, stable_substep,
                                      substeps_for)
@@ -72,6 +72,7 @@ class HsstmTire(TireModel):
         self._owner = np.zeros(nt, dtype=np.int64)
         self._out = np.zeros((nt, sk.N_OUTCOL))
         self._gq = np.zeros((nt, 4))
+        self._flat_of = (None, None)   # (terrain, its plane or None): see _ground
         self.n_active_tips = 0
         self.effective_radius_m = self.params.unloaded_radius
         self.time = 0.0
@@ -110,6 +111,11 @@ class HsstmTire(TireModel):
             terrain = _NO_GROUND
         if isinstance(terrain, GroundShape):
             return terrain.code, terrain.params, terrain._dummy
+        if terrain is not self._flat_of[0]:     # a rigid grid built flat: its plane, no tiles
+            self._flat_of = (terrain, flat_plane_of(terrain))
+        flat = self._flat_of[1]
+        if flat is not None:
+            return flat.code, flat.params, flat._dummy
         if hasattr(terrain, "ensure_region"):
             r = self.REGION_RADII * self.params.unloaded_radius
             x, y, _ = wheel.position.tolist()

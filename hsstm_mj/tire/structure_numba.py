@@ -1462,12 +1462,13 @@ def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth
     pf = LF[F_PFORCE]
     pw = 0.5 * h * _pressure_power(nrm, v, pf, N)
     n = 0
+    # half kick with the forces at the start of the step (the later substeps' first half kicks
+    # are done with the previous substep's second one, below)
+    for k in range(N):
+        v[k, 0] += 0.5 * h * im * f[k, 0]
+        v[k, 1] += 0.5 * h * im * f[k, 1]
+        v[k, 2] += 0.5 * h * im * f[k, 2]
     for s in range(nsub):
-        # half kick with the forces at the start of the substep
-        for k in range(N):
-            v[k, 0] += 0.5 * h * im * f[k, 0]
-            v[k, 1] += 0.5 * h * im * f[k, 1]
-            v[k, 2] += 0.5 * h * im * f[k, 2]
         # stiff part + drift
         if LI[I_EXPLICIT] != 0:
             for k in range(N):
@@ -1493,13 +1494,24 @@ def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth
             implicit_contact_damping(f, out, owner, n, 0.5 * h * im, dcorr, dactive)
             for q in range(3):
                 summary[S_CFX + q] += wlast * dcorr[q]
-        # second half kick
+        # second half kick, the pressure's power at the end of the substep (as _pressure_power)
+        # and, but after the last substep, the next substep's first half kick with the same
+        # forces (first-same-as-last)
+        again = s < nsub - 1
+        pp = 0.0
         for k in range(N):
-            v[k, 0] += 0.5 * h * im * f[k, 0]
-            v[k, 1] += 0.5 * h * im * f[k, 1]
-            v[k, 2] += 0.5 * h * im * f[k, 2]
-        pp = _pressure_power(nrm, v, pf, N)
-        pw += (h if s < nsub - 1 else 0.5 * h) * pp
+            vx = v[k, 0] + 0.5 * h * im * f[k, 0]
+            vy = v[k, 1] + 0.5 * h * im * f[k, 1]
+            vz = v[k, 2] + 0.5 * h * im * f[k, 2]
+            pp += pf * (nrm[k, 0] * vx + nrm[k, 1] * vy + nrm[k, 2] * vz)
+            if again:
+                vx += 0.5 * h * im * f[k, 0]
+                vy += 0.5 * h * im * f[k, 1]
+                vz += 0.5 * h * im * f[k, 2]
+            v[k, 0] = vx
+            v[k, 1] = vy
+            v[k, 2] = vz
+        pw += (h if again else 0.5 * h) * pp
     for q in range(6):
         wrench0[q] = wrench[q]
     for q in range(3):

@@ -87,3 +87,27 @@ def test_step_output_and_state_roundtrip(ltx):
     assert np.array_equal(np.array(ref), np.array(again))
     with pytest.raises(InputError):
         t.set_state({"x": np.zeros(3)})
+
+
+def test_flat_rigid_grid_is_its_plane_without_tiles(ltx):
+    """A rigid grid built with one height is queried as that plane: no tiles allocated, and the
+    tire on it gives the forces of the tire on a grid that interpolates the same height node by
+    node (reference: the grid's bilinear query of one height, which differs from it by round-off
+    only: forces within 1e-9 of the largest, measured 4e-11 N on 8 kN) and bit for bit those on
+    ``GroundShape.flat`` (the same query)."""
+    spec = GridSpec(-1, -1, 3, 2, 0.01)
+    flat = TerrainGrid(spec, None, deformable=False, initial_height=0.02)
+    interpolated = TerrainGrid(spec, None, deformable=False,
+                               initial_height=lambda x, y: np.full(np.shape(x), 0.02))
+    assert flat.constant_height == 0.02 and interpolated.constant_height is None
+    z = ltx.unloaded_radius - 0.015 + 0.02
+    forces = []
+    for ground in (flat, interpolated, GroundShape.flat(0.02)):
+        t = HsstmTire(ltx)
+        t.reset(_wheel(0.0, z), ground)
+        forces.append(np.array([t.step(_wheel(k * 1e-3, z), ground, 1e-3).force_world
+                                for k in range(30)]))
+    assert forces[0][-1, 2] > 1000.0
+    assert np.abs(forces[0] - forces[1]).max() < 1e-9 * np.abs(forces[1]).max()
+    assert np.array_equal(forces[0], forces[2])
+    assert flat.n_tiles_allocated == 0 and interpolated.n_tiles_allocated > 0
