@@ -39,6 +39,7 @@ from numba import njit, typeof, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from hsstm_mj.mathfns_numba import atan2_inline, atan_rational
 from hsstm_mj.tire.ground_shapes import empty_terrain_arrays, ground_query_points
 
 #: LLVM fast-math flags of the structure kernels: contraction (FMA), reciprocals and approximate
@@ -224,29 +225,19 @@ def _bend_gradient(dx, dy, dz, ux, uy, uz):
     return px, py, pz, gx * il, gy * il, gz * il
 
 
-# rational approximation of atan on |t| <= 0.66 (Cephes atan.c: within 1 ulp of libm's atan)
-_AT_P = (-8.750608600031904122785e-1, -1.615753718733365076637e1, -7.500855792314704667340e1,
-         -1.228866684490136173410e2, -6.485021904942025371773e1)
-_AT_Q = (2.485846490142306297962e1, 1.650270098316988542046e2, 4.328810604912902668951e2,
-         4.853903996359136964868e2, 1.945506571482613964425e2)
-
-
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def _turning_angle(sn, cs, cos0, sin0):
     """``atan2(sn, cs) - phi0`` with ``(cos0, sin0) = (cos phi0, sin phi0)``: the angle of the pair
     rotated back by ``phi0``: the rational ``atan`` of ``y / x`` while ``|y| <= 0.66 x`` (deviations
     up to 33 deg, all the belt's bending sees; round-off-level equal to the libm call and about
-    three times cheaper), else ``atan2``.
+    three times cheaper), else the octant-reduced rational ``atan2`` (within 2 ulp; inline, no
+    libm call in the node loop: 0.5 us per substep of the LTX less than with ``math.atan2``).
     """
     y = sn * cos0 - cs * sin0
     x = cs * cos0 + sn * sin0
     if x > 0.0 and abs(y) <= 0.66 * x:
-        t = y / x
-        z = t * t
-        p = (((_AT_P[0] * z + _AT_P[1]) * z + _AT_P[2]) * z + _AT_P[3]) * z + _AT_P[4]
-        q = ((((z + _AT_Q[0]) * z + _AT_Q[1]) * z + _AT_Q[2]) * z + _AT_Q[3]) * z + _AT_Q[4]
-        return t + t * (z * p / q)
-    return math.atan2(y, x)
+        return atan_rational(y / x)
+    return atan2_inline(y, x)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")

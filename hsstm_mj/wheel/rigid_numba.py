@@ -40,6 +40,7 @@ import math
 import numpy as np
 from numba import njit
 
+from hsstm_mj.mathfns_numba import atan2_inline
 from hsstm_mj.soil import laws_numba as soil_laws
 from hsstm_mj.soil.layout import I_AU, I_C, I_DAMPING, I_K0, I_K_SHEAR, I_KC, I_KPHI, I_MU_CAP, \
     I_N, I_NORMAL_LAW, I_PHI, I_SHEAR_LAW, NORMAL_BEKKER, SHEAR_JANOSI
@@ -93,48 +94,12 @@ F_X, F_Y, F_Z, F_P, F_TAU, F_THETA, F_SINK, F_AREA, F_JX, F_JY = range(10)
 N_FIELD = 10
 
 
-# Cephes atan (S. L. Moshier, Cephes Math Library 2.8): atan(z) = z + z^3 P(z^2) / Q(z^2),
-# |z| <= tan(pi / 8)
-_AT_P = (-8.750608600031904122785e-1, -1.615753718733365076637e1, -7.500855792314704667340e1,
-         -1.228866684490136173410e2, -6.485021904942025371773e1)
-_AT_Q = (2.485846490142306297962e1, 1.650270098316988542046e2, 4.328810604912902668951e2,
-         4.853903996359136964868e2, 1.945506571482613964425e2)
-_AT_MOREBITS = 6.123233995736765886130e-17   # pi / 2 - fl(pi / 2)
-_TAN_PI_8 = 0.41421356237309504880
 # 1 - exp(-x): Cody-Waite reduction x = k ln 2 - r, exact powers 2^-k, Taylor series of expm1(r)
 _LN2_HI = 6.93147180369123816490e-01
 _LN2_LO = 1.90821492927058770002e-10
 _INV_LN2 = 1.4426950408889634
 _ONE_M_EXP_CAP = 40.0   # 1 - exp(-40) rounds to 1
 _POW2_NEG = np.array([2.0 ** -k for k in range(64)])
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
-def _atan2(y, x):
-    """``atan2(y, x)`` in ``[-pi, pi]`` without a libm call, so a loop over it vectorises (the
-    rigid wheel's shear-bin pass: ~20 ns per node less than with ``math.atan2``): octant reduction
-    to ``|z| <= tan(pi/8)`` and Cephes' rational ``atan``; within 2 ulp of ``math.atan2``
-    (measured on 2e6 random angles)."""
-    ax = abs(x)
-    ay = abs(y)
-    swap = ay > ax
-    hi = ay if swap else ax
-    lo = ax if swap else ay
-    med = lo > _TAN_PI_8 * hi
-    num = lo - hi if med else lo
-    den = lo + hi if med else hi
-    z = num / den if den > 0.0 else 0.0
-    zz = z * z
-    pp = (((_AT_P[0] * zz + _AT_P[1]) * zz + _AT_P[2]) * zz + _AT_P[3]) * zz + _AT_P[4]
-    qq = ((((zz + _AT_Q[0]) * zz + _AT_Q[1]) * zz + _AT_Q[2]) * zz + _AT_Q[3]) * zz + _AT_Q[4]
-    r = z + z * zz * (pp / qq)
-    if med:
-        r = (0.25 * math.pi + 0.5 * _AT_MOREBITS) + r
-    if swap:
-        r = (0.5 * math.pi + _AT_MOREBITS) - r
-    if x < 0.0:
-        r = (math.pi + 2.0 * _AT_MOREBITS) - r
-    return -r if y < 0.0 else r
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
@@ -293,7 +258,7 @@ def _shear_and_wrench(n_l, iw, fw, rim_j, rim_stamp, rim_clock, n_prev, centre, 
         vx, vy, vz = v0 + wx, v1 + wy, v2 + wz
         # the rim point's shear bin: angle psi in the wheel frame (outward radius -n_r),
         # lateral position along the axis
-        psi = _atan2(-(nrx * ez0 + nry * ez1 + nrz * ez2), -(nrx * ex0 + nry * ex1 + nrz * ex2))
+        psi = atan2_inline(-(nrx * ez0 + nry * ez1 + nrz * ez2), -(nrx * ex0 + nry * ex1 + nrz * ex2))
         ib = int((psi + math.pi) * psi_scale)
         wrap = ib >= n_psi   # psi = pi exactly
         ib = ib - n_psi if wrap else ib
