@@ -299,8 +299,8 @@ def explicit_forces(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, 
     eyx = R[0, 1]
     eyy = R[1, 1]
     eyz = R[2, 1]
-    for q in range(6):
-        wrench[q] = 0.0
+    # the rim's reaction summed in scalars (stores to f could alias an array accumulator)
+    w0 = w1 = w2 = w3 = w4 = w5 = 0.0
     energy = 0.0
     # chords of every strip (k -> next mass of the same strip)
     for i in range(ns):
@@ -383,13 +383,13 @@ def explicit_forces(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, 
         px = -pf * nrm[k, 0]
         py = -pf * nrm[k, 1]
         pz = -pf * nrm[k, 2]
-        wrench[0] += px
-        wrench[1] += py
-        wrench[2] += pz
+        w0 += px
+        w1 += py
+        w2 += pz
         mx, my, mz = _cross(x[k, 0] - c[0], x[k, 1] - c[1], x[k, 2] - c[2], px, py, pz)
-        wrench[3] += mx
-        wrench[4] += my
-        wrench[5] += mz
+        w3 += mx
+        w4 += my
+        w5 += mz
     rb_rim = LF[F_RRIM]
     h0 = LF[F_H]
     ksr = LF[F_KSR]
@@ -450,15 +450,15 @@ def explicit_forces(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, 
             f[k, 0] += fx
             f[k, 1] += fy
             f[k, 2] += fz
-            wrench[0] -= fx
-            wrench[1] -= fy
-            wrench[2] -= fz
+            w0 -= fx
+            w1 -= fy
+            w2 -= fz
             # the sidewall is clamped to the rim: its reaction is -f plus the couple of the
             # non-collinear pair, i.e. -f acting at the mass (moment arm x_k - c, not a - c)
             mx, my, mz = _cross(x[k, 0] - c[0], x[k, 1] - c[1], x[k, 2] - c[2], -fx, -fy, -fz)
-            wrench[3] += mx
-            wrench[4] += my
-            wrench[5] += mz
+            w3 += mx
+            w4 += my
+            w5 += mz
             energy += 0.5 * (kst * d_t * d_t + ksl * d_y * d_y + ksr * delta * delta)
         # belt (97)-(100): lateral neighbours (i, j) -> (i, j + 1); implicit otherwise
         for j in range(ne - 1 if include_axial else 0):
@@ -485,6 +485,12 @@ def explicit_forces(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, 
             f[k1, 1] -= fy
             f[k1, 2] -= fz
             energy += 0.5 * (kbt * d_t * d_t + kbl * d_y * d_y + kbr * d_r * d_r)
+    wrench[0] = w0
+    wrench[1] = w1
+    wrench[2] = w2
+    wrench[3] = w3
+    wrench[4] = w4
+    wrench[5] = w5
     if include_axial and LI[I_LATBEND] != 0:
         energy += lateral_bending_forces(x, v, f, LI, LF, ylat, c, R, vc, w)
     return energy
@@ -1207,14 +1213,20 @@ def tip_kinematics(x, v, nrm, LI, LF, tip_off, cand, w, tips, rows, owner):
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def apply_contact(f, out, owner, n, summary, weight):
     """Add tip forces to their masses; accumulate ``weight`` x contact force into the summary."""
+    cfx = summary[S_CFX]
+    cfy = summary[S_CFY]
+    cfz = summary[S_CFZ]
     for a in range(n):
         k = owner[a]
         f[k, 0] += out[a, 0]
         f[k, 1] += out[a, 1]
         f[k, 2] += out[a, 2]
-        summary[S_CFX] += weight * out[a, 0]
-        summary[S_CFY] += weight * out[a, 1]
-        summary[S_CFZ] += weight * out[a, 2]
+        cfx += weight * out[a, 0]
+        cfy += weight * out[a, 1]
+        cfz += weight * out[a, 2]
+    summary[S_CFX] = cfx
+    summary[S_CFY] = cfy
+    summary[S_CFZ] = cfz
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
