@@ -824,34 +824,28 @@ def implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, 
             W[W_PX, i, j] = dvx * etx + dvy * ety + dvz * etz
             W[W_PY, i, j] = dvx * eyx + dvy * eyy + dvz * eyz
             W[W_PZ, i, j] = dvx * erx + dvy * ery + dvz * erz
-    # ---- the belt chains P_b^-1 M along e_t, e_y, e_r, all segments at once, and the update
-    # of every mass as soon as its increment is final (back substitution, j descending)
-    Zt = W[W_PX]
-    Zy = W[W_PY]
-    Zr = W[W_PZ]
+    # ---- the belt chains P_b^-1 M along e_t, e_y, e_r, all segments at once
+    for q in range(3):
+        Zq = W[W_PX + q]
+        for i in range(ns):
+            Zq[i, 0] *= beltfac[2 * q + 1, 0]
+        for j in range(1, ne):
+            pj = beltfac[2 * q + 1, j]
+            cj = beltfac[2 * q, j]
+            for i in range(ns):
+                Zq[i, j] = Zq[i, j] * pj - cj * Zq[i, j - 1]
+        for j in range(ne - 2, -1, -1):
+            cj = beltfac[2 * q, j]
+            for i in range(ns):
+                Zq[i, j] -= cj * Zq[i, j + 1]
+    # ---- the update of every mass
     for i in range(ns):
-        Zt[i, 0] *= beltfac[1, 0]
-        Zy[i, 0] *= beltfac[3, 0]
-        Zr[i, 0] *= beltfac[5, 0]
-    for j in range(1, ne):
-        pt, py_, pr = beltfac[1, j], beltfac[3, j], beltfac[5, j]
-        ct, cy, cr = beltfac[0, j], beltfac[2, j], beltfac[4, j]
-        for i in range(ns):
-            Zt[i, j] = Zt[i, j] * pt - ct * Zt[i, j - 1]
-            Zy[i, j] = Zy[i, j] * py_ - cy * Zy[i, j - 1]
-            Zr[i, j] = Zr[i, j] * pr - cr * Zr[i, j - 1]
-    for j in range(ne - 1, -1, -1):
-        ct, cy, cr = beltfac[0, j], beltfac[2, j], beltfac[4, j]
-        for i in range(ns):
-            if j < ne - 1:
-                Zt[i, j] -= ct * Zt[i, j + 1]
-                Zy[i, j] -= cy * Zy[i, j + 1]
-                Zr[i, j] -= cr * Zr[i, j + 1]
-            etx, ety, etz, erx, ery, erz = _segment_frame(et, er, i)
+        etx, ety, etz, erx, ery, erz = _segment_frame(et, er, i)
+        for j in range(ne):
             k = i * ne + j
-            zt = Zt[i, j]
-            zy = Zy[i, j]
-            zr = Zr[i, j]
+            zt = W[W_PX, i, j]
+            zy = W[W_PY, i, j]
+            zr = W[W_PZ, i, j]
             dvx = zt * etx + zy * eyx + zr * erx
             dvy = zt * ety + zy * eyy + zr * ery
             dvz = zt * etz + zy * eyz + zr * erz
