@@ -363,7 +363,7 @@ def lateral_factor(layout: TireLayout, h: float) -> np.ndarray:
 
     ``S = Q^T Q`` with ``Q`` the circulant second difference of a strip (stencil 1 -4 6 -4 1),
     ``beta = theta^2 h^2 K_l + theta h C_l``: a constant cyclic pentadiagonal matrix, the same for
-    every strip, factorised by :func:`hsstm_mj.tire.structure_numba.penta_factor` once per strip
+    every strip, factorised by :func:`hsstm_mj.tire.structure_numba.penta_factor_solve` once per strip
     column (shape ``(7, n_seg, n_elm)``, as the solver takes it).
     """
     LF = layout.LF
@@ -374,5 +374,5 @@ def lateral_factor(layout: TireLayout, h: float) -> np.ndarray:
     e = np.full((ns, ne), -4.0 * beta)
     g = np.full((ns, ne), beta)
     F = np.zeros((7, ns, ne))
-    sk.penta_factor(d, e, g, F)
+    sk.penta_factor_solve(d, e, g, F, np.zeros((ns, ne)))
     return F

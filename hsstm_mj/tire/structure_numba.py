@@ -601,7 +601,7 @@ def implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, 
       ``g_e = (u x c'_e) / |c'_e|^2`` of the projected chord ``c'_e``, see :func:`_bend`); the
       element impulses solve ``(D^-1 + G M^-1 G^T) lam = h D^-1 g``, ``D = k theta^2 h^2 + c theta
       h``, ``g = k (phi_p - phi0) + (k (theta - 1/2) h + c) dphi/dt``, cyclic pentadiagonal
-      (:func:`penta_factor`, :func:`penta_solve`, factor in ``bfac``); exact angles and gradients
+      (:func:`penta_factor_solve`, factor in ``bfac``); exact angles and gradients
       at the midpoint predictor ``x_p = x0 + h v0 / 2``, no small-angle assumption;
     - circumferential springs + drift: with ``v_th = v0 + theta dv`` the springs act at ``x0 +
       theta h v_th = x_p + (theta - 1/2) h v0 + theta^2 h dv``, linearised about the midpoint
@@ -858,72 +858,9 @@ def implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, 
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def penta_factor(d, e, g, F):
-    """Factorise symmetric cyclic pentadiagonal matrices (one per column) for :func:`penta_solve`.
-
-    ``d`` (n, m) diagonals, ``e[i]`` couples ``i, i+1`` and ``g[i]`` couples ``i, i+2`` (indices mod
-    n; the wrap-around entries are ``e[n-1]``, ``g[n-2]``, ``g[n-1]``); column ``s`` is system
-    ``s``. Bordering: the first ``n - 2`` unknowns form an open pentadiagonal block (LDL^T), the
-    last two a 2 x 2 Schur complement. ``F`` (7, n, m) receives: rows 0-2 the block's ``L``
-    sub-diagonals and inverse pivots, rows 3-4 the block's solutions for the two border columns,
-    row 5 the Schur matrix, row 6 the border entries (needs ``n >= 6``).
-    """
-    n = d.shape[0]
-    nb = d.shape[1]
-    m = n - 2
-    l1 = F[0]
-    l2 = F[1]
-    dd = F[2]
-    z1 = F[3]
-    z2 = F[4]
-    for s in range(nb):
-        dd[0, s] = 1.0 / d[0, s]
-        l1[0, s] = 0.0
-        l2[0, s] = 0.0
-        l1[1, s] = e[0, s] * dd[0, s]
-        l2[1, s] = 0.0
-        dd[1, s] = 1.0 / (d[1, s] - l1[1, s] * e[0, s])
-    for i in range(2, m):
-        for s in range(nb):
-            # L D L^T with D = 1 / dd: the off-diagonal u of row i in the eliminated matrix is
-            # a1 / dd[i - 1], so the pivot loses a1 * u (no division by the inverse pivot)
-            a2 = g[i - 2, s] * dd[i - 2, s]
-            u = e[i - 1, s] - l1[i - 1, s] * g[i - 2, s]
-            a1 = u * dd[i - 1, s]
-            l2[i, s] = a2
-            l1[i, s] = a1
-            dd[i, s] = 1.0 / (d[i, s] - a1 * u - a2 * g[i - 2, s])
-    for i in range(m):
-        for s in range(nb):
-            z1[i, s] = 0.0
-            z2[i, s] = 0.0
-    for s in range(nb):
-        z1[0, s] = g[n - 2, s]
-        z1[m - 2, s] += g[n - 4, s]
-        z1[m - 1, s] += e[n - 3, s]
-        z2[0, s] = e[n - 1, s]
-        z2[1, s] = g[n - 1, s]
-        z2[m - 1, s] += g[n - 3, s]
-    _band_solve(F, z1, m)
-    _band_solve(F, z2, m)
-    for s in range(nb):
-        F[6, 0, s] = g[n - 2, s]
-        F[6, 1, s] = g[n - 4, s]
-        F[6, 2, s] = e[n - 3, s]
-        F[6, 3, s] = e[n - 1, s]
-        F[6, 4, s] = g[n - 1, s]
-        F[6, 5, s] = g[n - 3, s]
-        F[5, 0, s] = d[n - 2, s] - (g[n - 2, s] * z1[0, s] + g[n - 4, s] * z1[m - 2, s]
-                                    + e[n - 3, s] * z1[m - 1, s])
-        F[5, 1, s] = e[n - 2, s] - (g[n - 2, s] * z2[0, s] + g[n - 4, s] * z2[m - 2, s]
-                                    + e[n - 3, s] * z2[m - 1, s])
-        F[5, 2, s] = d[n - 1, s] - (e[n - 1, s] * z2[0, s] + g[n - 1, s] * z2[1, s]
-                                    + g[n - 3, s] * z2[m - 1, s])
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _band_solve(F, r, m):
-    """Solve the open pentadiagonal blocks (factor in ``F``) for the columns of ``r`` in place."""
+    """Solve the open pentadiagonal blocks (factors of :func:`penta_factor_solve` in ``F``) for the
+    columns of ``r`` in place."""
     l1 = F[0]
     l2 = F[1]
     dd = F[2]
@@ -945,7 +882,7 @@ def _band_solve(F, r, m):
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def penta_solve(F, r):
-    """Solve with the factors of :func:`penta_factor`; column ``s`` of ``r`` (n, m) with system
+    """Solve with the factors of :func:`penta_factor_solve`; column ``s`` of ``r`` (n, m) with system
     ``s``, the solution overwrites ``r``."""
     n = r.shape[0]
     nb = r.shape[1]
@@ -971,11 +908,20 @@ def penta_solve(F, r):
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def penta_factor_solve(d, e, g, F, r):
-    """:func:`penta_factor` followed by :func:`penta_solve` of ``r`` in three passes (the matrix
-    changes every substep, so it is solved as it is factorised): the factorisation and the forward
-    substitution of ``r`` and of the two border columns, row by row; the back substitution of the
-    three; the Schur complement and the border correction of ``r``. The same operations as the
-    two functions (``F`` receives the same factors), with fewer passes over the rows.
+    """Factorise symmetric cyclic pentadiagonal matrices (one per column) and solve ``r`` with
+    them; the solution overwrites ``r`` and ``F`` keeps the factors for :func:`penta_solve`.
+
+    ``d`` (n, m) diagonals, ``e[i]`` couples ``i, i+1`` and ``g[i]`` couples ``i, i+2`` (indices mod
+    n; the wrap-around entries are ``e[n-1]``, ``g[n-2]``, ``g[n-1]``); column ``s`` is system
+    ``s``. Bordering: the first ``n - 2`` unknowns form an open pentadiagonal block (LDL^T), the
+    last two a 2 x 2 Schur complement. ``F`` (7, n, m) receives: rows 0-2 the block's ``L``
+    sub-diagonals and inverse pivots, rows 3-4 the block's solutions for the two border columns,
+    row 5 the Schur matrix, row 6 the border entries (needs ``n >= 6``).
+
+    Three passes (a matrix that changes every substep is solved as it is factorised): the
+    factorisation and the forward substitution of ``r`` and of the two border columns, row by row;
+    the back substitution of the three; the Schur complement and the border correction of ``r``.
+    For the factors alone pass a zero ``r``.
     """
     n = d.shape[0]
     nb = d.shape[1]

@@ -20,7 +20,7 @@ def _cyclic_penta(d, e, g, s):
     return A
 
 
-def test_penta_factor_solve_matches_dense_and_the_two_step_solve():
+def test_penta_factor_solve_matches_dense_and_its_factors_solve_again():
     rng = np.random.default_rng(1)
     d = 4.0 + rng.random((N, NB))
     e = 0.5 * rng.normal(size=(N, NB))
@@ -28,20 +28,19 @@ def test_penta_factor_solve_matches_dense_and_the_two_step_solve():
     r = rng.normal(size=(N, NB))
     dense = np.stack([np.linalg.solve(_cyclic_penta(d, e, g, s), r[:, s]) for s in range(NB)], 1)
     fused = r.copy()
-    F_fused = np.empty((7, N, NB))
-    sk.penta_factor_solve(d, e, g, F_fused, fused)
-    two_step = r.copy()
     F = np.empty((7, N, NB))
-    sk.penta_factor(d, e, g, F)
-    sk.penta_solve(F, two_step)
+    sk.penta_factor_solve(d, e, g, F, fused)
     assert np.abs(fused - dense).max() < 1e-12
-    assert np.abs(two_step - dense).max() < 1e-12
-    # the factors it leaves behind solve other right-hand sides (as penta_factor's do)
+    # the factors it leaves behind solve other right-hand sides (penta_solve, the lateral
+    # bending's constant factor), also when factorised with a zero right-hand side
     r2 = rng.normal(size=(N, NB))
-    again = r2.copy()
-    sk.penta_solve(F_fused, again)
     ref2 = np.stack([np.linalg.solve(_cyclic_penta(d, e, g, s), r2[:, s]) for s in range(NB)], 1)
-    assert np.abs(again - ref2).max() < 1e-12
+    for rhs in (r.copy(), np.zeros((N, NB))):
+        F = np.empty((7, N, NB))
+        sk.penta_factor_solve(d, e, g, F, rhs)
+        again = r2.copy()
+        sk.penta_solve(F, again)
+        assert np.abs(again - ref2).max() < 1e-12
 
 
 def test_cyclic_solve_matches_dense_for_both_right_hand_sides():
