@@ -50,6 +50,24 @@ def _normal_force(tips, a, gap, nx, ny, nz, lpar):
 
 
 @njit(cache=True, inline="always")
+def friction_load(tips, a, gap, lpar):
+    """The normal force friction scales with: the elastic part ``k_s (-gap)`` of the tip's penalty
+    force (:func:`_normal_force`), without its damping.
+
+    The damping ``c A (v . n)`` is reported to the structure (:func:`write_damping`), which
+    integrates it implicitly at the velocity after the kick; the law only sees the velocity before
+    it. Friction proportional to that estimate was first order in the substep and biased upwards
+    (the one-sided penalty rectifies the tips' normal vibration while they slide): at 30 % slip the
+    LTX's F_x was 1.22 mu F_z at the default 4 substeps, 24 % above its value at 32. With the
+    elastic part it is 1.05 mu F_z, 5 % above the value at 32 (still first order, roughly halving
+    with the substep; docs/tire_structure.md, "Tread friction and the normal damping")."""
+    area = tips[a, sk.T_AREA]
+    kp = lpar[L_KPEN] * area
+    kr = tips[a, sk.T_KR]
+    return -gap * (kr * kp / (kr + kp))
+
+
+@njit(cache=True, inline="always")
 def _tangent_basis(tips, a, nx, ny, nz):
     """Ground-plane basis: ``t1`` = tip circumferential direction projected, ``t2 = n x t1``."""
     ex = tips[a, sk.T_ET]
@@ -120,8 +138,9 @@ def rigid_bristle_coulomb(tips, rows, state, lpar, gcode, gpar, terrain, dt, out
     SPEC (50)-(51), (128)-(129). The tip sticks to the ground point where it landed (state columns
     0-2, column 3 = in contact); the bristle's longitudinal / lateral springs ``k_t, k_l`` carry
     ``F = k (s - p0)`` between that point and the undeflected tip ``p0``. When ``|F|`` exceeds
-    ``mu N`` the tip slides: the stuck point is moved back onto the friction limit (return mapping),
-    so ``|F| = mu N`` while sliding, opposite to the slip. Rate-independent: ``dt`` is not needed.
+    ``mu N_e`` the tip slides: the stuck point is moved back onto the friction limit (return
+    mapping), so ``|F| = mu N_e`` while sliding, opposite to the slip, with ``N_e`` the elastic part
+    of the normal force (:func:`friction_load`). Rate-independent: ``dt`` is not needed.
     """
     mu = lpar[L_MU]
     for a in range(tips.shape[0]):
@@ -160,7 +179,7 @@ def rigid_bristle_coulomb(tips, rows, state, lpar, gcode, gpar, terrain, dt, out
         f1 = kt * d1
         f2 = kl * d2
         ft = math.sqrt(f1 * f1 + f2 * f2)
-        fmax = mu * fn
+        fmax = mu * friction_load(tips, a, gap, lpar)
         if ft > fmax:
             sc = fmax / ft
             f1 *= sc
@@ -180,8 +199,9 @@ def rigid_bristle_coulomb(tips, rows, state, lpar, gcode, gpar, terrain, dt, out
 def rigid_viscous_coulomb(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
     """Rigid ground: penalty normal force and velocity-regularised Coulomb friction.
 
-    SPEC (128)-(129) with ``sgn`` replaced by ``v / sqrt(|v|^2 + v_reg^2)``: ``F_t = -mu N v_s /
-    sqrt(|v_s|^2 + v_reg^2)`` with ``v_s`` the tangential velocity of the undeflected tip. No state
+    SPEC (128)-(129) with ``sgn`` replaced by ``v / sqrt(|v|^2 + v_reg^2)``: ``F_t = -mu N_e v_s /
+    sqrt(|v_s|^2 + v_reg^2)`` with ``v_s`` the tangential velocity of the undeflected tip and
+    ``N_e`` the elastic part of the normal force (:func:`friction_load`). No state
     (the bristle's tangential compliance is not used by this law).
     """
     mu = lpar[L_MU]
@@ -206,7 +226,7 @@ def rigid_viscous_coulomb(tips, rows, state, lpar, gcode, gpar, terrain, dt, out
         vz = tips[a, 5]
         v1 = vx * t1x + vy * t1y + vz * t1z
         v2 = vx * t2x + vy * t2y + vz * t2z
-        sc = -mu * fn / math.sqrt(v1 * v1 + v2 * v2 + vr2)
+        sc = -mu * friction_load(tips, a, gap, lpar) / math.sqrt(v1 * v1 + v2 * v2 + vr2)
         f1 = sc * v1
         f2 = sc * v2
         write_contact(out, a, fn, f1, f2, t1x, t1y, t1z, t2x, t2y, t2z, nx, ny, nz,
@@ -231,8 +251,10 @@ class ContactLaw:
     ``pack(tire_params) -> float64 array`` builds ``lpar``; ``max_stiffness(tire_params, tip_area)
     -> float`` bounds the tangent stiffness [N/m] one tip adds to its mass in any direction (for the
     substep choice); the optional ``split_stiffness(tire_params, tip_area) -> (k_normal,
-    k_tangential)`` bounds it along the ground normal and in the ground plane separately, which
-    lets the substep use the structure's own directions (:func:`hsstm_mj.tire.structure.stable_substep`;
+    k_tangential[, k_coupling])`` gives the diagonal of the tip's Jacobian along the ground normal
+    and in the ground plane and, optionally, its friction coupling (tangential force per normal
+    displacement, ``mu k`` while sliding; entered non-symmetrically, as it is), which lets the
+    substep use the structure's own directions (:func:`hsstm_mj.tire.structure.stable_substep`;
     ``None``: the isotropic bound alone). ``implicit_damping = True`` declares that the kernel
     reports all of its viscous force in the ``O_DAMP`` / ``O_DDIR`` columns (:func:`write_damping`):
     the structure integrates that part implicitly, so the substep needs no damping margin for the
@@ -286,19 +308,23 @@ def get_contact_law(name: str) -> ContactLaw:
                          allowed=", ".join(sorted(_REGISTRY))) from None
 
 
-def _rigid_split(params, tip_area: float) -> tuple[float, float]:
-    """Normal: the tread's radial spring in series with the penalty; tangential: the bristle."""
+def _rigid_split(params, tip_area: float) -> tuple[float, float, float]:
+    """Normal: the tread's radial spring in series with the penalty; tangential: the bristle;
+    friction coupling ``mu k_normal`` (sliding)."""
     kp = params.k_penalty * tip_area
     kr = params.k_tread_radial * tip_area
-    return kr * kp / (kr + kp), max(params.k_tread_long, params.k_tread_lat) * tip_area
+    k_n = kr * kp / (kr + kp)
+    return k_n, max(params.k_tread_long, params.k_tread_lat) * tip_area, params.mu * k_n
 
 
 def _rigid_stiffness(params, tip_area: float) -> float:
-    return sum(_rigid_split(params, tip_area))
+    k_n, k_t, _ = _rigid_split(params, tip_area)
+    return k_n + k_t
 
 
-def _viscous_split(params, tip_area: float) -> tuple[float, float]:
-    return _rigid_split(params, tip_area)[0], 0.0
+def _viscous_split(params, tip_area: float) -> tuple[float, float, float]:
+    k_n, _, k_c = _rigid_split(params, tip_area)
+    return k_n, 0.0, k_c
 
 
 def _viscous_stiffness(params, tip_area: float) -> float:

@@ -29,6 +29,15 @@ def normal_and_basis(tips, lpar):
     return gap, n, area, fn, t1, t2
 
 
+def friction_load(tips, lpar):
+    """The normal force friction scales with: the elastic part ``k_s (-gap)`` of the penalty
+    force, without its damping (twin of ``contact_numba.friction_load``)."""
+    gap = tips[:, sk.T_GAP]
+    kp = lpar[L_KPEN] * tips[:, sk.T_AREA]
+    kr = tips[:, sk.T_KR]
+    return np.where(gap < 0.0, -gap * (kr * kp / (kr + kp)), 0.0)
+
+
 def write_contact_rows(out, on, fn, f1, f2, t1, t2, n, area, point, damping):
     """NumPy twin of ``contact_numba.write_contact`` (and ``write_damping``: coefficient
     ``damping`` [N s/m] along ``n``, floor the normal force) for the rows ``on`` in contact."""
@@ -61,7 +70,7 @@ def rigid_bristle_coulomb(tips, rows, state, lpar):
     f1 = tips[:, sk.T_KT] * d1
     f2 = tips[:, sk.T_KL] * d2
     ft = np.hypot(f1, f2)
-    fmax = lpar[L_MU] * fn
+    fmax = lpar[L_MU] * friction_load(tips, lpar)
     sc = np.where(ft > fmax, fmax / np.where(ft > 0, ft, 1.0), 1.0)
     f1, f2 = f1 * sc, f2 * sc
     d1, d2 = f1 / tips[:, sk.T_KT], f2 / tips[:, sk.T_KL]
@@ -79,7 +88,7 @@ def rigid_viscous_coulomb(tips, lpar):
     v = tips[:, 3:6]
     v1 = np.sum(v * t1, axis=1)
     v2 = np.sum(v * t2, axis=1)
-    sc = -lpar[L_MU] * fn / np.sqrt(v1 * v1 + v2 * v2 + lpar[L_VREG] ** 2)
+    sc = -lpar[L_MU] * friction_load(tips, lpar) / np.sqrt(v1 * v1 + v2 * v2 + lpar[L_VREG] ** 2)
     f1, f2 = sc * v1, sc * v2
     out = np.zeros((len(tips), sk.N_OUTCOL))
     out[:, sk.O_GAP] = gap

@@ -233,13 +233,24 @@ def _explicit_stiffness_matrix(layout: TireLayout) -> np.ndarray:
     return K
 
 
-def _with_flat_contact(K: np.ndarray, layout: TireLayout, k_n: float, k_t: float) -> np.ndarray:
+def _with_flat_contact(K: np.ndarray, layout: TireLayout, k_n: float, k_t: float,
+                       k_c: float = 0.0) -> np.ndarray:
     """``K`` plus the tread contact of every mass, ground normal along the mass's radius:
-    ``k_n e_r e_r^T + k_t (I - e_r e_r^T)`` per mass [N/m]."""
+    ``k_n e_r e_r^T + k_t (I - e_r e_r^T) + k_c e_t e_r^T`` per mass [N/m].
+
+    ``k_c`` is the friction coupling (tangential force per normal displacement, ``mu k_s`` while
+    sliding), along the belt tangent ``e_t``: a non-symmetric block, as in the tips' Jacobian. Its
+    direction and sign do not matter for the substep: with it along ``e_t`` or ``e_y``, either
+    sign, or random per mass, the LTX's largest eigenvalue of ``K / m`` is the one without it to
+    1e-12 (the top mode is radial; the coupling only adds imaginary parts, 3 % of the real ones,
+    which are the physical flutter of sliding friction and grow as slowly in the scheme as in the
+    continuous system)."""
     n = layout.n_mass
     seg = np.arange(n) // layout.n_elm
     e_r = np.stack([layout.sth[seg], np.zeros(n), layout.cth[seg]], axis=1)
-    blocks = k_t * np.eye(3)[None] + (k_n - k_t) * e_r[:, :, None] * e_r[:, None, :]
+    e_t = np.stack([layout.cth[seg], np.zeros(n), -layout.sth[seg]], axis=1)
+    blocks = (k_t * np.eye(3)[None] + (k_n - k_t) * e_r[:, :, None] * e_r[:, None, :]
+              + k_c * e_t[:, :, None] * e_r[:, None, :])
     out = K.copy()
     for k in range(n):
         out[3 * k:3 * k + 3, 3 * k:3 * k + 3] += blocks[k]
@@ -263,10 +274,11 @@ _OMEGA_CACHE: dict[tuple, tuple[float, float | None]] = {}
 _OMEGA_CACHE_SIZE = 256
 
 
-def _structure_omegas(layout: TireLayout, contact: tuple[float, float] | None
+def _structure_omegas(layout: TireLayout, contact: tuple[float, ...] | None
                       ) -> tuple[float, float | None]:
     """``(w_s, w_flat)``: the explicit structure's largest frequency, and with the flat contact
-    ``contact = (k_n, k_t)`` of every mass (``None`` without), from one Jacobian; cached."""
+    ``contact = (k_n, k_t[, k_c])`` of every mass (``None`` without; :func:`_with_flat_contact`),
+    from one Jacobian; cached."""
     key = (layout.LI.tobytes(), layout.LF.tobytes(), layout.tab.tobytes(),
            layout.tip_off.tobytes(), contact)
     hit = _OMEGA_CACHE.get(key)
@@ -282,14 +294,15 @@ def _structure_omegas(layout: TireLayout, contact: tuple[float, float] | None
     return w_s, w_flat
 
 
-def explicit_omega_max(layout: TireLayout, contact: tuple[float, float] | None = None) -> float:
+def explicit_omega_max(layout: TireLayout, contact: tuple[float, ...] | None = None) -> float:
     """Largest angular frequency [rad/s] of the explicit structural part.
 
     The explicit forces (no contact; circumferential springs, bending families and belt elements
     implicit) are linearised about the inflated reference shape and the dominant eigenvalue of
-    ``K / m`` is found (:func:`_largest_omega`). ``contact = (k_normal, k_tangential)`` [N/m per mass] adds the tread contact of
-    every mass at once, ground normal along the mass's radial direction (flat ground under each
-    mass): ``k_n e_r e_r^T + k_t (I - e_r e_r^T)``.
+    ``K / m`` is found (:func:`_largest_omega`). ``contact = (k_normal, k_tangential[,
+    k_coupling])`` [N/m per mass] adds the tread contact of every mass at once, ground normal along
+    the mass's radial direction (flat ground under each mass): ``k_n e_r e_r^T + k_t (I - e_r
+    e_r^T) + k_c e_t e_r^T`` (:func:`_with_flat_contact`).
     """
     w_s, w_flat = _structure_omegas(layout, contact)
     return w_s if contact is None else w_flat
@@ -315,8 +328,8 @@ def stable_substep(layout: TireLayout, contact_law) -> float:
 
     - ``w_flat`` the largest frequency of the explicit structure plus the tread contact of every
       mass with the ground normal along its radius (:func:`explicit_omega_max` with the law's
-      ``split_stiffness``; the tangential bristles then add to the belt's in-plane modes, the
-      penalty to its soft radial ones);
+      ``split_stiffness``, its friction coupling as the non-symmetric block it is; the tangential
+      bristles then add to the belt's in-plane modes, the penalty to its soft radial ones);
     - ``w_any^2 = w_s^2 + k_c / m`` with the law's isotropic bound ``k_c`` (Weyl's bound for the
       sum), which holds for a ground normal in any direction (cleat flanks, walls).
 
@@ -328,8 +341,8 @@ def stable_substep(layout: TireLayout, contact_law) -> float:
     p = layout.params
     contact = None
     if contact_law.split_stiffness is not None:
-        k_n, k_t = contact_law.split_stiffness(p, layout.LF[sk.F_TIPAREA])
-        contact = (float(layout.n_tip * k_n), float(layout.n_tip * k_t))
+        contact = tuple(float(layout.n_tip * k)
+                        for k in contact_law.split_stiffness(p, layout.LF[sk.F_TIPAREA]))
     w_s, w_flat = _structure_omegas(layout, contact)
     h_any = _verlet_limit(math.sqrt(w_s ** 2 + parts["tread contact"] / m), c, m)
     if contact is None:

@@ -249,7 +249,8 @@ def lugre_brush_reference(tips: np.ndarray, state: np.ndarray, rows: np.ndarray,
     Same equations (module docstring of ``lugre_numba``); updates ``state[rows]`` in place and
     returns the ``(n, N_OUTCOL)`` output array.
     """
-    from hsstm_mj.tire.contact_reference import normal_and_basis, write_contact_rows
+    from hsstm_mj.tire.contact_reference import (friction_load, normal_and_basis,
+                                                 write_contact_rows)
     n = tips.shape[0]
     out = np.zeros((n, sk.N_OUTCOL))
     gap, nrm, area, fn, t1, t2 = normal_and_basis(tips, lpar)
@@ -282,8 +283,9 @@ def lugre_brush_reference(tips: np.ndarray, state: np.ndarray, rows: np.ndarray,
     if dt > 0.0:
         state[rows[on], ln.LS_POS:ln.LS_POS + 3] = tips[on, 0:3]
         state[rows[on], ln.LS_HAVE] = 1.0
-    f1 = -m1 * fn
-    f2 = -m2 * fn
+    fe = friction_load(tips, lpar)
+    f1 = -m1 * fe
+    f2 = -m2 * fe
     write_contact_rows(out, on, fn, f1, f2, t1, t2, nrm, area, tips[:, 0:3] - gap[:, None] * nrm,
                        lpar[ln.LG_CPEN] * area)
     return out

@@ -15,8 +15,9 @@ with ``s`` the sliding velocity of the undeflected tip over the (fixed) ground p
 ground plane, taken from the tip's displacement since the previous call over ``dt`` (the tip
 follows the belt's local frame; the structure's tip velocity is a mid-substep value that also turns
 the tread thickness with the rim where the belt is flat, which made a free-rolling tire roll at its
-tip radius; it is used only on a tip's first call in contact and for ``dt = 0``) (``s = -v_r`` of (141): the force on the tire opposes the sliding), ``F_n`` the penalty
-normal force of the tip (SPEC (128), the same as the rigid laws) and ``r_y`` an optional lateral /
+tip radius; it is used only on a tip's first call in contact and for ``dt = 0``) (``s = -v_r`` of (141): the force on the tire opposes the sliding), ``F_n`` the elastic part
+``k_s (-gap)`` of the tip's penalty normal force (SPEC (128), without its damping, as in the rigid
+laws: ``contact_numba.friction_load``) and ``r_y`` an optional lateral /
 longitudinal friction ratio (anisotropic brush, docs/lugre.md "Decisions"). A tip that leaves the
 ground has its ``z`` reset to zero, so every bristle enters the patch undeflected (the boundary
 condition ``z(0, t) = 0`` of (147)).
@@ -36,7 +37,7 @@ import numpy as np
 from numba import njit
 
 from hsstm_mj.tire import structure_numba as sk
-from hsstm_mj.tire.contact_numba import (_no_contact, _normal_force, _tangent_basis,
+from hsstm_mj.tire.contact_numba import (_no_contact, _normal_force, _tangent_basis, friction_load,
                                          register_contact_law, write_contact,
                                          write_damping)
 
@@ -127,8 +128,9 @@ def lugre_brush(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
             state[r, LS_POS + 1] = tips[a, 1]
             state[r, LS_POS + 2] = tips[a, 2]
             state[r, LS_HAVE] = 1.0
-        f1 = -m1 * fn
-        f2 = -m2 * fn
+        fe = friction_load(tips, a, gap, lpar)
+        f1 = -m1 * fe
+        f2 = -m2 * fe
         write_contact(out, a, fn, f1, f2, t1x, t1y, t1z, t2x, t2y, t2z, nx, ny, nz,
                       tips[a, sk.T_AREA], gap, tips[a, 0] - gap * nx, tips[a, 1] - gap * ny,
                       tips[a, 2] - gap * nz)
@@ -179,7 +181,7 @@ def pack_lugre(params) -> np.ndarray:
 
 
 def _stiffness_terms(params, tip_area: float, lpar: np.ndarray | None):
-    """``(k_s sqrt(1 + mu_max^2), mu_max k_s, sigma0_max F_max + (sigma1_max F_max)^2 / m_tip)``."""
+    """``(k_s, mu_max, sigma0_max F_max + (sigma1_max F_max)^2 / m_tip)``."""
     v = pack_lugre(params) if lpar is None else lpar
     kp = params.k_penalty * tip_area
     kr = params.k_tread_radial * tip_area
@@ -190,7 +192,7 @@ def _stiffness_terms(params, tip_area: float, lpar: np.ndarray | None):
     c_t = max(v[LG_S1X], v[LG_S1Y]) * f_max
     n_tip = params.n_tread_circ * params.n_tread_lat
     m_tip = params.belt_mass / (params.n_seg * params.n_elm * n_tip)
-    return ks * math.sqrt(1.0 + mu_max * mu_max), mu_max * ks, k_t + c_t * c_t / m_tip
+    return ks, mu_max, k_t + c_t * c_t / m_tip
 
 
 def lugre_max_stiffness(params, tip_area: float, lpar: np.ndarray | None = None) -> float:
@@ -201,17 +203,22 @@ def lugre_max_stiffness(params, tip_area: float, lpar: np.ndarray | None = None)
     inflation pressure x tip area; the bristle damping ``c = sigma1_max F_max`` enters as the
     stiffness with the same explicit limit on the tip's share of the mass, ``c^2 / m_tip``.
     """
-    k_normal, _, k_tangential = _stiffness_terms(params, tip_area, lpar)
-    return k_normal + k_tangential
+    ks, mu_max, k_tangential = _stiffness_terms(params, tip_area, lpar)
+    return ks * math.sqrt(1.0 + mu_max * mu_max) + k_tangential
 
 
 def lugre_split_stiffness(params, tip_area: float, lpar: np.ndarray | None = None
-                          ) -> tuple[float, float]:
-    """The bound of :func:`lugre_max_stiffness` split into the ground-normal part ``k_s sqrt(1 +
-    mu_max^2)`` and the in-plane part, which also carries the friction coupling ``mu_max k_s``
-    (the tip Jacobian's normal-to-tangential entry, so counted in both directions)."""
-    k_normal, coupling, k_tangential = _stiffness_terms(params, tip_area, lpar)
-    return k_normal, k_tangential + coupling
+                          ) -> tuple[float, float, float]:
+    """The tip's Jacobian for the flat-contact frequency of the substep choice: along the ground
+    normal the series penalty spring ``k_s``, in the ground plane ``sigma0_max F_max`` (with the
+    bristle damping's ``(sigma1_max F_max)^2 / m_tip``, as in :func:`lugre_max_stiffness`), and the
+    friction coupling ``mu_max k_s`` (normal displacement -> tangential force), which
+    :func:`hsstm_mj.tire.structure.stable_substep` enters as the non-symmetric entry it is.
+
+    (Until 2026-12-25 the coupling was added to the normal and the in-plane parts as if it were
+    symmetric: 6380 rad/s instead of 4883 for the LTX, 5 substeps per 1 ms instead of 4.)"""
+    ks, mu_max, k_tangential = _stiffness_terms(params, tip_area, lpar)
+    return ks, k_tangential, mu_max * ks
 
 
 LUGRE_LAW = register_contact_law("lugre", lugre_brush, N_STATE_LUGRE, pack_lugre,

@@ -6,6 +6,9 @@ Coulomb cone (tangential force = mu N while sliding, below it while sticking) an
 treatment (``O_DAMP``, ``O_DDIR``) is the derivative of their force with respect to the tip
 velocity (central differences; the force is linear in it while the tip sticks and N > 0, so only
 round-off separates them: 1e-6 relative).
+
+The sliding friction of the whole tire converges under substep refinement (see
+:func:`test_sliding_friction_converges_with_the_substep`).
 """
 import numpy as np
 import pytest
@@ -13,7 +16,10 @@ import pytest
 from hsstm_mj.tire import contact_reference as cr
 from hsstm_mj.tire import structure_numba as sk
 from hsstm_mj.tire.contact_numba import pack_rigid, rigid_bristle_coulomb, rigid_viscous_coulomb
-from hsstm_mj.tire.ground_shapes import empty_terrain_arrays
+from hsstm_mj.tire.ground_shapes import GroundShape, empty_terrain_arrays
+from hsstm_mj.tire.model import HsstmTire
+from hsstm_mj.tire.rig import WheelRig, free_rolling_omega
+import hsstm_mj.tread.lugre_numba  # noqa: F401  (registers the "lugre" law)
 
 
 def _tips(n, rng):
@@ -105,3 +111,43 @@ def test_reported_damping_is_the_velocity_derivative_of_the_normal_force(ltx, la
         # N = k_s (-gap) - c (v . n): dN/dv_q = -c n_q, and the reported direction is n
         assert np.allclose(dfn, -out[:, sk.O_DAMP] * d[:, q], rtol=1e-6,
                            atol=1e-6 * out[:, sk.O_DAMP].max())
+
+
+def _sliding_force(params, law, nsub):
+    """Mean (F_x, F_z) [N] over the last 0.1 s of 0.5 s: the LTX under 5 kN at 10 m/s on flat rigid
+    ground, its spin prescribed 30 % above free rolling (the whole patch slides), ``nsub``
+    substeps per 1 ms step (0: the tire's own choice)."""
+    tire = HsstmTire(params, contact_law=law)
+    load, speed, dt = 5000.0, 10.0, 1e-3
+    defl = load / 2.1e5
+    rig = WheelRig(tire, GroundShape.flat(), speed=speed, z0=params.unloaded_radius - defl,
+                   omega0=1.3 * free_rolling_omega(params, speed, defl), load_n=load,
+                   wheel_mass=30.0, damping=1500.0, spin_inertia=None)
+    if nsub:
+        tire._nsub[dt] = nsub
+    rig.reset()
+    forces = np.array([rig.step(dt).force_world for _ in range(500)])[-100:]
+    return forces[:, 0].mean(), forces[:, 2].mean(), tire.substeps(dt)
+
+
+@pytest.mark.parametrize("law, tolerance", [("rigid_bristle_coulomb", 0.07), ("lugre", 0.11)])
+def test_sliding_friction_converges_with_the_substep(ltx, law, tolerance):
+    """Reference: convergence under substep refinement, and Coulomb's limit for the bristle law.
+
+    With the whole patch sliding the bristle law's F_x must approach ``mu F_z`` (Coulomb; measured
+    1.0003 mu F_z at 32 substeps, the tolerance 2 % covers the rolling resistance and the tips that
+    still stick at the entry). At the default substep (4 for the LTX) the error is first order:
+    measured 5.0 % above the value at 32 for the bristle law, 8.2 % for the LuGre brush
+    (2026-12-25); the tolerances leave 2-3 points for other changes of the structure. Friction
+    taken from the whole penalty force, damping at the pre-kick velocity included, gave 24 % and
+    38 % (docs/tire_structure.md, "Tread friction and the normal damping"): this test fails on it.
+    """
+    fx_def, fz_def, nsub = _sliding_force(ltx, law, 0)
+    fx_fine, fz_fine, _ = _sliding_force(ltx, law, 32)
+    assert nsub == 4
+    assert fz_def == pytest.approx(5000.0 + 30.0 * 9.81, rel=1e-3)   # the rig's load + wheel weight
+    assert fz_fine == pytest.approx(fz_def, rel=1e-3)
+    assert 0.0 < fx_def / fx_fine - 1.0 < tolerance
+    if law == "rigid_bristle_coulomb":
+        assert fx_fine / (ltx.mu * fz_fine) == pytest.approx(1.0, abs=0.02)
+        assert fx_def / (ltx.mu * fz_def) < 1.0 + tolerance

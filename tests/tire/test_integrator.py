@@ -22,6 +22,7 @@ from hsstm_mj.tire.ground_shapes import GroundShape, resolve_ground
 from hsstm_mj.tire.model import HsstmTire
 from hsstm_mj.tire.rig import WheelRig, free_rolling_omega
 from hsstm_mj.tire.static import press_flat
+from hsstm_mj.tread import lugre_numba  # noqa: F401  (registers the "lugre" law)
 
 UNDAMPED = dict(c_sr=0.0, c_st=0.0, c_sl=0.0, c_br=0.0, c_bt=0.0, c_bl=0.0, c_ea=0.0, c_ei=0.0,
                 c_penalty=0.0, radial_table=None)
@@ -123,19 +124,22 @@ def test_automatic_substep_is_stable_and_not_overly_conservative(ltx):
             fast.step(w, ground, 1e-3)
 
 
-def test_substep_frequency_with_flat_contact_matches_dense_eigenvalues(ltx):
-    """Reference: the largest eigenvalue of the dense K / m (numpy eig) of the explicit part about the
-    reference shape plus the per-mass tread blocks ``k_n e_r e_r^T + k_t (I - e_r e_r^T)`` built
-    here from the segment angles; the power iteration must agree within 0.1 % (it converges from
-    below, and an underestimate would make the substep too long). The orientation bound stays
-    within ANY_ORIENTATION_MARGIN of its limit (its construction), and the in-contact frequency
-    lies between the structure's own and Weyl's bound."""
-    t = HsstmTire(ltx)
+@pytest.mark.parametrize("law", ["rigid_bristle_coulomb", "lugre"])
+def test_substep_frequency_with_flat_contact_matches_dense_eigenvalues(ltx, law):
+    """Reference: the largest eigenvalue modulus of the dense K / m (numpy eig) of the explicit part
+    about the reference shape plus the per-mass tread blocks ``k_n e_r e_r^T + k_t (I - e_r
+    e_r^T) + k_c e_t e_r^T`` (with the friction coupling, non-symmetric) built here from the
+    segment angles; ARPACK must agree within 0.1 % (an underestimate would make the substep too
+    long). The orientation bound stays within ANY_ORIENTATION_MARGIN of its limit (its
+    construction), and the in-contact frequency lies between the structure's own and Weyl's
+    bound. The friction coupling leaves the top of the spectrum alone (its mode is radial): with
+    the coupling along the lateral axis instead, or of random direction and sign per mass, the
+    largest modulus is the same to 1e-9."""
+    t = HsstmTire(ltx, contact_law=law)
     lay = t.layout
-    k_n, k_t = t.law.split_stiffness(ltx, lay.LF[sk.F_TIPAREA])
-    k_n *= lay.n_tip
-    k_t *= lay.n_tip
-    w_flat = st.explicit_omega_max(lay, contact=(k_n, k_t))
+    k_n, k_t, k_c = (lay.n_tip * k for k in t.law.split_stiffness(ltx, lay.LF[sk.F_TIPAREA]))
+    assert k_c > 0.0
+    w_flat = st.explicit_omega_max(lay, contact=(k_n, k_t, k_c))
     w_s = st.explicit_omega_max(lay)
     n = lay.n_mass
     K = np.empty((3 * n, 3 * n))
@@ -147,12 +151,23 @@ def test_substep_frequency_with_flat_contact_matches_dense_eigenvalues(ltx):
                       t.law.address, t.lpar, gcode, gpar, tarr, np.zeros((nt, sk.N_TIPCOL)),
                       np.zeros(nt, dtype=np.int64), np.zeros(nt, dtype=np.int64),
                       np.zeros((nt, sk.N_OUTCOL)), 1e-7, K, np.empty((3 * n, 3 * n)))
-    for k in range(n):
-        th = (k // lay.n_elm) * lay.LF[sk.F_DTH]
-        e_r = np.array([np.sin(th), 0.0, np.cos(th)])
-        K[3 * k:3 * k + 3, 3 * k:3 * k + 3] += k_t * np.eye(3) + (k_n - k_t) * np.outer(e_r, e_r)
-    w_dense = np.sqrt(np.max(np.abs(np.linalg.eigvals(K / lay.mass))))
-    assert w_flat == pytest.approx(w_dense, rel=1e-3)
+    th = (np.arange(n) // lay.n_elm) * lay.LF[sk.F_DTH]
+    e_r = np.stack([np.sin(th), np.zeros(n), np.cos(th)], axis=1)
+    e_t = np.stack([np.cos(th), np.zeros(n), -np.sin(th)], axis=1)
+    rng = np.random.default_rng(7)
+    ang = rng.uniform(0.0, 2.0 * np.pi, n)
+    e_rand = np.cos(ang)[:, None] * e_t + np.sin(ang)[:, None] * np.array([0.0, 1.0, 0.0])
+    e_rand *= rng.uniform(-1.0, 1.0, n)[:, None]
+    w_dense = []
+    for d in (e_t, np.tile([0.0, 1.0, 0.0], (n, 1)), e_rand):
+        Kc = K.copy()
+        for k in range(n):
+            Kc[3 * k:3 * k + 3, 3 * k:3 * k + 3] += (k_t * np.eye(3) + (k_n - k_t) * np.outer(
+                e_r[k], e_r[k]) + k_c * np.outer(d[k], e_r[k]))
+        w_dense.append(np.sqrt(np.max(np.abs(np.linalg.eigvals(Kc / lay.mass)))))
+    assert w_flat == pytest.approx(w_dense[0], rel=1e-3)
+    assert w_dense[1] == pytest.approx(w_dense[0], rel=1e-9)
+    assert w_dense[2] == pytest.approx(w_dense[0], rel=1e-9)
     w_any = np.sqrt(w_s ** 2 + t.law.max_stiffness(ltx, lay.LF[sk.F_TIPAREA]) * lay.n_tip / lay.mass)
     assert w_s < w_flat < w_any
     z = st.explicit_stiffness_bound(lay, t.law)[1] / (2.0 * lay.mass * w_any)
