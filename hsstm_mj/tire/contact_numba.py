@@ -35,24 +35,9 @@ N_LPAR_RIGID = 4
 
 
 @njit(cache=True, inline="always")
-def _normal_force(tips, a, gap, nx, ny, nz, lpar):
-    """Penalty normal force of one tip, SPEC (128): bristle radial spring in series with the ground.
-
-    ``N = k_s (-gap) - c A (v . n)``, ``k_s = k_r k_p A / (k_r + k_p A)``, never negative.
-    """
-    area = tips[a, sk.T_AREA]
-    kp = lpar[L_KPEN] * area
-    kr = tips[a, sk.T_KR]
-    ks = kr * kp / (kr + kp)
-    gdot = tips[a, 3] * nx + tips[a, 4] * ny + tips[a, 5] * nz
-    fn = -ks * gap - lpar[L_CPEN] * area * gdot
-    return fn if fn > 0.0 else 0.0
-
-
-@njit(cache=True, inline="always")
 def friction_load(tips, a, gap, lpar):
-    """The normal force friction scales with: the elastic part ``k_s (-gap)`` of the tip's penalty
-    force (:func:`_normal_force`), without its damping.
+    """The normal force friction scales with: the elastic part ``k_s (-gap)``, ``k_s = k_r k_p A /
+    (k_r + k_p A)``, of the tip's penalty force (:func:`_normal_force`), without its damping.
 
     The damping ``c A (v . n)`` is reported to the structure (:func:`write_damping`), which
     integrates it implicitly at the velocity after the kick; the law only sees the velocity before
@@ -65,6 +50,17 @@ def friction_load(tips, a, gap, lpar):
     kp = lpar[L_KPEN] * area
     kr = tips[a, sk.T_KR]
     return -gap * (kr * kp / (kr + kp))
+
+
+@njit(cache=True, inline="always")
+def _normal_force(tips, a, gap, nx, ny, nz, lpar):
+    """Penalty normal force of one tip, SPEC (128): bristle radial spring in series with the ground.
+
+    ``N = k_s (-gap) - c A (v . n)``, ``k_s = k_r k_p A / (k_r + k_p A)``, never negative.
+    """
+    gdot = tips[a, 3] * nx + tips[a, 4] * ny + tips[a, 5] * nz
+    fn = friction_load(tips, a, gap, lpar) - lpar[L_CPEN] * tips[a, sk.T_AREA] * gdot
+    return fn if fn > 0.0 else 0.0
 
 
 @njit(cache=True, inline="always")

@@ -10,25 +10,6 @@ from hsstm_mj.tire import structure_numba as sk
 from hsstm_mj.tire.contact_numba import L_CPEN, L_KPEN, L_MU, L_VREG
 
 
-def normal_and_basis(tips, lpar):
-    """Gap, ground normal, tip area, penalty normal force (SPEC (128): series bristle/penalty
-    spring and penalty damping on the tip's normal velocity) and the tangent basis ``t1`` (the
-    tread direction projected on the ground plane), ``t2 = n x t1`` of every tip."""
-    gap = tips[:, sk.T_GAP]
-    n = tips[:, sk.T_GNORMAL:sk.T_GNORMAL + 3]
-    area = tips[:, sk.T_AREA]
-    kp = lpar[L_KPEN] * area
-    kr = tips[:, sk.T_KR]
-    ks = kr * kp / (kr + kp)
-    gdot = np.sum(tips[:, 3:6] * n, axis=1)
-    fn = np.where(gap < 0.0, np.maximum(-ks * gap - lpar[L_CPEN] * area * gdot, 0.0), 0.0)
-    et = tips[:, sk.T_ET:sk.T_ET + 3]
-    t1 = et - np.sum(et * n, axis=1)[:, None] * n
-    t1 /= np.linalg.norm(t1, axis=1)[:, None]
-    t2 = np.cross(n, t1)
-    return gap, n, area, fn, t1, t2
-
-
 def friction_load(tips, lpar):
     """The normal force friction scales with: the elastic part ``k_s (-gap)`` of the penalty
     force, without its damping (twin of ``contact_numba.friction_load``)."""
@@ -36,6 +17,23 @@ def friction_load(tips, lpar):
     kp = lpar[L_KPEN] * tips[:, sk.T_AREA]
     kr = tips[:, sk.T_KR]
     return np.where(gap < 0.0, -gap * (kr * kp / (kr + kp)), 0.0)
+
+
+def normal_and_basis(tips, lpar):
+    """Gap, ground normal, tip area, penalty normal force (SPEC (128): series bristle/penalty
+    spring and penalty damping on the tip's normal velocity) and the tangent basis ``t1`` (the
+    tread direction projected on the ground plane), ``t2 = n x t1`` of every tip."""
+    gap = tips[:, sk.T_GAP]
+    n = tips[:, sk.T_GNORMAL:sk.T_GNORMAL + 3]
+    area = tips[:, sk.T_AREA]
+    gdot = np.sum(tips[:, 3:6] * n, axis=1)
+    fn = np.where(gap < 0.0, np.maximum(friction_load(tips, lpar) - lpar[L_CPEN] * area * gdot,
+                                        0.0), 0.0)
+    et = tips[:, sk.T_ET:sk.T_ET + 3]
+    t1 = et - np.sum(et * n, axis=1)[:, None] * n
+    t1 /= np.linalg.norm(t1, axis=1)[:, None]
+    t2 = np.cross(n, t1)
+    return gap, n, area, fn, t1, t2
 
 
 def write_contact_rows(out, on, fn, f1, f2, t1, t2, n, area, point, damping):
