@@ -53,13 +53,14 @@ def friction_load(tips, a, gap, lpar):
 
 
 @njit(cache=True, inline="always")
-def _normal_force(tips, a, gap, nx, ny, nz, lpar):
+def _normal_force(tips, a, elastic, nx, ny, nz, lpar):
     """Penalty normal force of one tip, SPEC (128): bristle radial spring in series with the ground.
 
-    ``N = k_s (-gap) - c A (v . n)``, ``k_s = k_r k_p A / (k_r + k_p A)``, never negative.
+    ``N = k_s (-gap) - c A (v . n)``, never negative, from its elastic part ``elastic = k_s (-gap)``
+    (:func:`friction_load`, which the laws also need for friction).
     """
     gdot = tips[a, 3] * nx + tips[a, 4] * ny + tips[a, 5] * nz
-    fn = friction_load(tips, a, gap, lpar) - lpar[L_CPEN] * tips[a, sk.T_AREA] * gdot
+    fn = elastic - lpar[L_CPEN] * tips[a, sk.T_AREA] * gdot
     return fn if fn > 0.0 else 0.0
 
 
@@ -148,9 +149,11 @@ def rigid_bristle_coulomb(tips, rows, state, lpar, gcode, gpar, terrain, dt, out
         nx = tips[a, sk.T_GNORMAL]
         ny = tips[a, sk.T_GNORMAL + 1]
         nz = tips[a, sk.T_GNORMAL + 2]
+        fe = 0.0
         fn = 0.0
         if gap < 0.0:
-            fn = _normal_force(tips, a, gap, nx, ny, nz, lpar)
+            fe = friction_load(tips, a, gap, lpar)
+            fn = _normal_force(tips, a, fe, nx, ny, nz, lpar)
         if not (fn > 0.0):
             _no_contact(out, a, gap)
             for q in range(state.shape[1]):
@@ -175,7 +178,7 @@ def rigid_bristle_coulomb(tips, rows, state, lpar, gcode, gpar, terrain, dt, out
         f1 = kt * d1
         f2 = kl * d2
         ft = math.sqrt(f1 * f1 + f2 * f2)
-        fmax = mu * friction_load(tips, a, gap, lpar)
+        fmax = mu * fe
         if ft > fmax:
             sc = fmax / ft
             f1 *= sc
@@ -210,9 +213,11 @@ def rigid_viscous_coulomb(tips, rows, state, lpar, gcode, gpar, terrain, dt, out
         nx = tips[a, sk.T_GNORMAL]
         ny = tips[a, sk.T_GNORMAL + 1]
         nz = tips[a, sk.T_GNORMAL + 2]
+        fe = 0.0
         fn = 0.0
         if gap < 0.0:
-            fn = _normal_force(tips, a, gap, nx, ny, nz, lpar)
+            fe = friction_load(tips, a, gap, lpar)
+            fn = _normal_force(tips, a, fe, nx, ny, nz, lpar)
         if not (fn > 0.0):
             _no_contact(out, a, gap)
             continue
@@ -222,7 +227,7 @@ def rigid_viscous_coulomb(tips, rows, state, lpar, gcode, gpar, terrain, dt, out
         vz = tips[a, 5]
         v1 = vx * t1x + vy * t1y + vz * t1z
         v2 = vx * t2x + vy * t2y + vz * t2z
-        sc = -mu * friction_load(tips, a, gap, lpar) / math.sqrt(v1 * v1 + v2 * v2 + vr2)
+        sc = -mu * fe / math.sqrt(v1 * v1 + v2 * v2 + vr2)
         f1 = sc * v1
         f2 = sc * v2
         write_contact(out, a, fn, f1, f2, t1x, t1y, t1z, t2x, t2y, t2z, nx, ny, nz,

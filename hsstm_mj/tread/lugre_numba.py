@@ -95,9 +95,11 @@ def lugre_brush(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
         nx = tips[a, sk.T_GNORMAL]
         ny = tips[a, sk.T_GNORMAL + 1]
         nz = tips[a, sk.T_GNORMAL + 2]
+        fe = 0.0
         fn = 0.0
         if gap < 0.0:
-            fn = _normal_force(tips, a, gap, nx, ny, nz, lpar)
+            fe = friction_load(tips, a, gap, lpar)
+            fn = _normal_force(tips, a, fe, nx, ny, nz, lpar)
         if not (fn > 0.0):
             _no_contact(out, a, gap)
             for q in range(N_STATE_LUGRE):
@@ -128,7 +130,6 @@ def lugre_brush(tips, rows, state, lpar, gcode, gpar, terrain, dt, out):
             state[r, LS_POS + 1] = tips[a, 1]
             state[r, LS_POS + 2] = tips[a, 2]
             state[r, LS_HAVE] = 1.0
-        fe = friction_load(tips, a, gap, lpar)
         f1 = -m1 * fe
         f2 = -m2 * fe
         write_contact(out, a, fn, f1, f2, t1x, t1y, t1z, t2x, t2y, t2z, nx, ny, nz,

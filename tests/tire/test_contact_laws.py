@@ -114,9 +114,9 @@ def test_reported_damping_is_the_velocity_derivative_of_the_normal_force(ltx, la
 
 
 def _sliding_force(params, law, nsub):
-    """Mean F_x, F_z [N] over the last 0.1 s of 0.5 s and the substeps used: the LTX under 5 kN at 10 m/s on flat rigid
-    ground, its spin prescribed 30 % above free rolling (the whole patch slides), ``nsub``
-    substeps per 1 ms step (0: the tire's own choice)."""
+    """Mean F_x, F_z [N] over the last 0.1 s of 0.5 s and the substeps used: the LTX under 5 kN at
+    10 m/s on flat rigid ground, its spin prescribed 30 % above free rolling (the whole patch
+    slides), ``nsub`` substeps per 1 ms step (0: the tire's own choice)."""
     tire = HsstmTire(params, contact_law=law)
     load, speed, dt = 5000.0, 10.0, 1e-3
     defl = load / 2.1e5
