@@ -71,15 +71,20 @@ KEYS_SCRIPT = textwrap.dedent("""
             time.sleep(0.5)
         log["stepped"] = lv.total_steps - n0
         log["time_before_reset"] = float(lv.display_data.time)
-        lv.key_callback(V.KEY_BACKSPACE)           # reset: a new run starts
-        lv.key_callback(V.KEY_SPACE)               # and runs
+        lv.key_callback(V.KEY_BACKSPACE)           # reset while paused: a new run starts, paused
         while lv.runs < 2:
             time.sleep(0.001)
         shown = lv.syncs
         while lv.syncs < shown + 2:                # the window has shown the new run
             time.sleep(0.001)
         log["time_after_reset"] = float(lv.display_data.time)
+        log["steps_after_reset"] = lv.steps
         log["runs"] = lv.runs
+        lv.key_callback(V.KEY_SPACE)               # and runs on
+        deadline = time.monotonic() + 60.0
+        while lv.steps < 100 and time.monotonic() < deadline:
+            time.sleep(0.001)
+        log["steps_after_resume"] = lv.steps
         lv.handle.close()                          # the user closes the window
 
     threading.Thread(target=driver, daemon=True).start()
@@ -113,10 +118,13 @@ def test_viewer_keys_pause_step_and_reset(display, tmp_path):
     log = json.loads(proc.stdout.strip().splitlines()[-1])
     assert log["paused_advance"] == 0
     assert log["stepped"] == 3
-    # the 20 s run restarted from t = 0: a few frames in, below the time reached before (how far it
-    # gets in those frames depends on the machine's load, so only the order is asserted)
+    # the reset came while paused, so the new run waits at its first step (t = one 1 ms step), on any
+    # machine load; before, the comparison was with a resumed run's time a few frames in, which a fast
+    # machine pushed past the time reached before the reset
     assert log["time_before_reset"] > 0.6
-    assert log["runs"] == 2 and log["time_after_reset"] < log["time_before_reset"]
+    assert log["runs"] == 2 and log["steps_after_reset"] == 1
+    assert log["time_after_reset"] == pytest.approx(0.001, abs=1e-9)
+    assert log["steps_after_resume"] >= 100
     assert log["reason"] == "window closed"
 
 
