@@ -1,11 +1,13 @@
 """Single-wheel rig with the rigid wheel: real-time factor and where a step's time goes; the Magic
 Formula tyre on the flat track (``rig.mf_flat_track``: compiled loop against the Python path).
 
-``hsstm bench rig``. Each case runs one pass of ``rig_rigid_basic`` twice in the same process: on
-the compiled fast path (:mod:`hsstm_mj.rigs.single_wheel_fast`, the default) and on the general
-Python coupling path (``speedup_vs_python_path`` is the ratio; both give the same numbers). Times
+``hsstm bench rig``. Each case runs the same pass of ``rig_rigid_basic`` three times (two with
+``--quick``) on each of two paths, alternating, in one process: the compiled fast path
+(:mod:`hsstm_mj.rigs.single_wheel_fast`, the default) and the general Python coupling path
+(``speedup_vs_python_path`` is the ratio of the best passes; both give the same numbers). Times
 are CPU time of this thread (``time.thread_time``), which the other jobs on a shared machine
-disturb much less than wall time.
+disturb much less than wall time, but not at all: on a shared host the same pass varies by up
+to 1.7x within minutes, so ``rtf`` is the best pass and ``rtf_worst_pass`` the worst.
 
 Shares of the fast path's step (they add up to 1):
 
@@ -68,12 +70,12 @@ def _run_pass(name: str, sets: list[str], fast: bool):
     return res, sc, cpu
 
 
-def _stage_kernels():
+def _stage_kernels(tmp: Path):
     """The kernel cut short after the contact geometry, after the soil law and node state:
-    ``[geometry, law, full]`` (uncached copies of the module source cut at the stage markers)."""
+    ``[geometry, law, full]`` (uncached copies of the module source cut at the stage markers,
+    written to the directory ``tmp``)."""
     src = inspect.getsource(rigid_numba).replace("cache=True", "cache=False")
     out = []
-    tmp = Path(tempfile.mkdtemp(prefix="bench_rig_"))
     for k, (marker, cut) in enumerate(STAGE_CUTS):
         lines = src.splitlines(keepends=True)
         at = [i for i, ln in enumerate(lines) if marker in ln]
@@ -160,11 +162,16 @@ def _case(sets: list[str]) -> dict:
     warm = ["passes.distance_m=0.01", "rig.settle_s=0.01", "rig.accel_s=0.01"]
     for fast in (True, False):  # load / compile both paths outside the timed runs
         _run_pass(name, sets + warm, fast)
-    fast, sc, cpu_fast = _run_pass(name, sets, True)
-    slow, _, cpu_slow = _run_pass(name, sets, False)
-    for key in ("sinkage_m", "drawbar_pull_n", "torque_nm"):
-        if fast.metrics[key] != slow.metrics[key]:
-            raise RuntimeError(f"fast and Python paths differ in {key}")
+    fast_cpu, slow_cpu = [], []
+    for _ in range(PASS_REPEATS_QUICK if quick() else PASS_REPEATS):
+        fast, sc, cpu = _run_pass(name, sets, True)
+        fast_cpu.append(cpu)
+        slow, _, cpu = _run_pass(name, sets, False)
+        slow_cpu.append(cpu)
+        for key in ("sinkage_m", "drawbar_pull_n", "torque_nm"):
+            if fast.metrics[key] != slow.metrics[key]:
+                raise RuntimeError(f"fast and Python paths differ in {key}")
+    cpu_fast, cpu_slow = min(fast_cpu), min(slow_cpu)
     sim = fast.metrics["sim_time_s"]
     per_step = cpu_fast / round(sim / sc.model.opt.timestep)
     n_mj = 500 if quick() else 2000
@@ -174,15 +181,19 @@ def _case(sets: list[str]) -> dict:
     mujoco_s = (time.thread_time() - t0) / n_mj
     w = sc.cfg["wheel"]
     nodes = float(np.mean(fast.channels["tire.contact_nodes"].values[-20:]))
-    stages = [_replay_us(k, sc.cfg["soil"]["name"], sc.cfg["terrain"]["spacing_m"], w["radius_m"],
-                         w["width_m"], fast.metrics["sinkage_m"], sc.cfg["rig"]["speed_m_per_s"],
-                         fast.metrics["slip_terra"], 800 if quick() else 2000, 2 if quick() else 4)
-              for k in _stage_kernels()]
+    with tempfile.TemporaryDirectory(prefix="bench_rig_") as tmp:
+        stages = [_replay_us(k, sc.cfg["soil"]["name"], sc.cfg["terrain"]["spacing_m"],
+                             w["radius_m"], w["width_m"], fast.metrics["sinkage_m"],
+                             sc.cfg["rig"]["speed_m_per_s"], fast.metrics["slip_terra"],
+                             800 if quick() else 2000, 2 if quick() else 4)
+                  for k in _stage_kernels(Path(tmp))]
     (geom, _), (law, _), (full, replay_nodes) = stages
     kernel_s = full * 1e-6 * nodes / replay_nodes  # the replay's cost per node, the rig's nodes
     share_kernel = kernel_s / per_step
     return {
         "rtf": cpu_fast / sim,
+        "rtf_worst_pass": max(fast_cpu) / sim,
+        "passes_timed": len(fast_cpu),
         "rtf_python_path": cpu_slow / sim,
         "speedup_vs_python_path": cpu_slow / cpu_fast,
         "us_per_step": per_step * 1e6,
@@ -198,6 +209,12 @@ def _case(sets: list[str]) -> dict:
         "sinkage_m": fast.metrics["sinkage_m"],
     }
 
+
+#: identical passes timed per case (fast and Python path alternating); ``rtf`` is the best, as
+#: in the other cases: the machine's other tenants only ever add time (``rtf_worst_pass`` shows
+#: how much)
+PASS_REPEATS = 3
+PASS_REPEATS_QUICK = 2
 
 BASE = ["slip.control=\"speed_servo\"", "rig.settle_s=0.5", "rig.accel_s=0.3"]
 

@@ -70,12 +70,12 @@ def _rolling_rig(params, load=LOAD, law=None):
 
 @njit
 def _loop_stiff(n, x, v, x0, v0, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, bfac,
-                beltfac, W, Rm, et, er):
+                beltfac, imp, cw, Rm, et, er):
     for _ in range(n):
         x[:] = x0
         v[:] = v0
         sk.implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, bfac,
-                          beltfac, W, Rm, et, er)
+                          beltfac, imp, cw, Rm, et, er)
 
 
 @njit
@@ -129,7 +129,7 @@ def kernel_times(tire, rig, repeats: int = 9, number: int = 100) -> dict:
     x0, v0 = tire.x.copy(), tire.v.copy()
     x, v = x0.copy(), v0.copy()
     ns, ne, n = lay.n_seg, lay.n_elm, lay.n_mass
-    W = np.empty((sk.N_WORK, ns, ne))
+    cw = np.empty((sk.N_CYCLIC_WORK, ns, ne))
     bfac = np.empty((7, ns, ne))
     latfac = lateral_factor(lay, h)
 
@@ -144,8 +144,8 @@ def kernel_times(tire, rig, repeats: int = 9, number: int = 100) -> dict:
         sk.belt_factor(lay.LF, ne, h, lay.LF[sk.F_THETA], beltfac)
         t["implicit_stiff"] = max(timed(_loop_stiff, x, v, x0, v0, h, lay.LF[sk.F_THETA], lay.LI,
                                         lay.LF, lay.cth, lay.sth, lay.ylat, c, R, vc, om, latfac,
-                                        bfac, beltfac, W, np.empty((3, 3)), np.empty((ns, 3)),
-                                        np.empty((ns, 3)))
+                                        bfac, beltfac, tire._imp, cw, np.empty((3, 3)),
+                                        np.empty((ns, 3)), np.empty((ns, 3)))
                                   - restore, 0.0)
     x[:] = x0
     v[:] = v0

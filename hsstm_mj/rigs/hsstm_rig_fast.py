@@ -125,7 +125,7 @@ def run_steps(scenario, k_pass: int, model, data, tire: HsstmTire, monitor, *, n
                 tire.tip_state, tire.cand, tire.prev_cand, lay.LI, lay.LF, lay.tab, lay.cth,
                 lay.sth, lay.ylat, lay.tip_off, tire._law_addr, tire.lpar, gcode, gpar, tarr,
                 tire.summary, tire._tips, tire._rows, tire._owner, tire._out, tire._gq, latfac,
-                step_out, position, rotation, velocity, angvel, res, rec, ext, *mon)
+                tire._imp, step_out, position, rotation, velocity, angvel, res, rec, ext, *mon)
             if status == hk.NEED_SAMPLE:
                 tire._step_out = step_out      # the sample reads the rim at the end of the step
                 monitor.sample()

@@ -63,7 +63,7 @@ def hsstm_rig_steps(m_ptr, d_ptr, n_end, pending, xpos, xmat, xipos, qpos, qvel,
                     fcfg, fst, ist, slip_vals, toe_vals, camber_vals, chirp_f, chirp_d, x, v, f,
                     nrm, wrench0, tip_state, cand, prev_cand, LI, LF, tab, cth, sth, ylat, tip_off,
                     law_addr, lpar, gcode, gpar, tarr, summary, tips, rows, owner, lout, gq, latfac,
-                    step_out, position, rotation, velocity, angvel, res, rec, ext, loaded,
+                    imp, step_out, position, rotation, velocity, angvel, res, rec, ext, loaded,
                     last_phi, last_pos, acc):
     """Advance the rig from step ``ist[J_STEP]`` to ``n_end`` (see the module docstring).
 
@@ -106,7 +106,7 @@ def hsstm_rig_steps(m_ptr, d_ptr, n_end, pending, xpos, xmat, xipos, qpos, qvel,
                 lpar[sc.P_VC + q] = velocity[q]
         sk.advance(x, v, f, nrm, wrench0, tip_state, cand, prev_cand, LI, LF, tab, cth, sth, ylat,
                    tip_off, position, rotation, velocity, angvel, dt, nsub, law_addr, lpar, gcode,
-                   gpar, tarr, summary, tips, rows, owner, lout, gq, latfac)
+                   gpar, tarr, summary, tips, rows, owner, lout, gq, latfac, imp)
         if summary[sk.S_BLOWUP] != 0.0:
             return BLOWUP
         fst[S_TIRE_TIME] += dt

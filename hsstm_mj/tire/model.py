@@ -72,6 +72,7 @@ class HsstmTire(TireModel):
         self._owner = np.zeros(nt, dtype=np.int64)
         self._out = np.zeros((nt, sk.N_OUTCOL))
         self._gq = np.zeros((nt, 4))
+        self._imp = sk.implicit_work()
         self._flat_of = (None, None)   # (terrain, its plane or None): see _ground
         self.n_active_tips = 0
         self.effective_radius_m = self.params.unloaded_radius
@@ -183,7 +184,7 @@ class HsstmTire(TireModel):
                    self.prev_cand, lay.LI, lay.LF, lay.tab, lay.cth, lay.sth, lay.ylat, lay.tip_off,
                    position, rotation, velocity, angular_velocity, dt, nsub,
                    self._law_addr, self.lpar, gcode, gpar, tarr, self.summary, self._tips,
-                   self._rows, self._owner, self._out, self._gq, latfac)
+                   self._rows, self._owner, self._out, self._gq, latfac, self._imp)
         s = self.summary
         if s[sk.S_BLOWUP] != 0.0:
             raise self.blowup_error(dt)

@@ -35,7 +35,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, typeof, types
+from numba import njit, typeof, types, uint64
 from numba.core import cgutils
 from numba.extending import intrinsic
 
@@ -551,12 +551,37 @@ def _plane3(W, p, i, j):
     return W[p, i, j], W[p + 1, i, j], W[p + 2, i, j]
 
 
-# work planes of implicit_stiff (first index of its (N_WORK, n_seg, n_elm) work array)
-(W_NX, W_NY, W_NZ, W_ARHS, W_AOFF, W_PX, W_PY, W_PZ, W_GX, W_GY, W_GZ, W_WQ, W_BRHS, W_BD, W_BE,
- W_BG, W_LRR, W_Y, W_Z, W_CP, W_DP, W_UP, W_RBX, W_RBY, W_RBZ, W_MU) = range(26)
-N_WORK = 26
+# work planes of implicit_stiff. Each pass reads arrays it does not write, and each array holds
+# its planes at the compile-time stride IMP_PLANE: LLVM then knows the distance between the planes
+# and vectorises the passes over the masses (a runtime stride, or a pass writing the array it
+# reads, leaves them scalar; docs/performance.md). A plane holds, from its start, ``g = 2 n_elm``
+# ghost entries, the ``N`` masses in order ``k = i n_elm + j``, and ``g`` ghosts: the ghosts repeat
+# the masses of the other end of the ring, so the neighbours one and two segments away are
+# ``k -+ n_elm``, ``k -+ 2 n_elm`` without wrap-around tests.
+#: plane stride [entries]; a multiple of 4 kB plus one cache line, so that the planes do not
+#: share L1 sets; bounds the masses: ``N + 4 n_elm <= IMP_PLANE`` (n_seg <= 2000, n_elm <= 51)
+IMP_PLANE = 102400 + 8
+# the six arrays (rows of the tuple ``imp`` of :func:`implicit_work`) and their planes
+IMP_STATE, IMP_FRAME, IMP_CHORD, IMP_BELT, IMP_ROW, IMP_INC = range(6)
+N_IMP = 6
+P_X0, P_X1, P_X2, P_V0, P_V1, P_V2 = range(6)                          # IMP_STATE: x, v
+P_ETX, P_ETY, P_ETZ, P_ERX, P_ERY, P_ERZ, P_YLAT, P_BMASK = range(8)   # IMP_FRAME
+(P_NX, P_NY, P_NZ, P_ARHS, P_PX, P_PY, P_PZ, P_GX, P_GY, P_GZ,
+ P_WQ) = range(11)                                                      # IMP_CHORD
+P_FBX, P_FBY, P_FBZ = range(3)                                          # IMP_BELT
+P_BRHS, P_BD, P_BE, P_BG, P_AOFF, P_MU, P_LRR = range(7)                # IMP_ROW
+P_ZT, P_ZY, P_ZR = range(3)                                             # IMP_INC
+IMP_PLANES = (6, 8, 11, 3, 7, 3)
+# the cyclic tridiagonal solve's work (y, z, c', inverse pivots, u) of the (5, n_seg, n_elm) array
+N_CYCLIC_WORK = 5
 # rows of the belt factor (belt_factor): per frame direction, Thomas multipliers and inverse pivots
 N_BELT_FACTOR = 6
+
+
+def implicit_work() -> tuple:
+    """The work arrays of :func:`implicit_stiff` (a tuple of six flat arrays, allocated once per
+    tire: only the entries a layout uses are ever touched)."""
+    return tuple(np.empty(n * IMP_PLANE) for n in IMP_PLANES)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -581,9 +606,297 @@ def belt_factor(LF, ne, h, theta, out):
             out[2 * q + 1, j] = ip
 
 
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _fill_ghosts(arr, p, n, g):
+    """The ``g`` ghosts on either side of plane ``p`` of ``arr`` (``n`` masses, ``g <= n``)."""
+    o = p * IMP_PLANE + g
+    for t in range(g):
+        arr[o - g + t] = arr[o + n - g + t]
+        arr[o + n + t] = arr[o + t]
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _plane_view(arr, p, ns, ne):
+    """Plane ``p`` of ``arr`` as an ``(n_seg, n_elm)`` array (the masses, without the ghosts)."""
+    o = p * IMP_PLANE + 2 * ne
+    return arr[o:o + ns * ne].reshape(ns, ne)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _off(p, ne, shift):
+    """Unsigned index of mass ``shift`` (``>= -2 n_elm``; the ghosts below 0) of plane ``p``. The
+    passes index with ``_off(...) + uint64(k)``: numba wraps negative signed indices around, a
+    select per access that hides the affine access pattern from LLVM's vectoriser (10x slower on
+    the chords pass), and skips that for unsigned ones."""
+    return uint64(p * IMP_PLANE + 2 * ne + shift)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _pair_offsets(ne, shift):
+    """Offsets of ``x, v`` (planes ``P_X0 .. P_V2`` of the state array) of mass 0 and of mass
+    ``shift``: 12 unsigned indices for :func:`_predicted_chord`."""
+    return (_off(P_X0, ne, 0), _off(P_X1, ne, 0), _off(P_X2, ne, 0),
+            _off(P_V0, ne, 0), _off(P_V1, ne, 0), _off(P_V2, ne, 0),
+            _off(P_X0, ne, shift), _off(P_X1, ne, shift), _off(P_X2, ne, shift),
+            _off(P_V0, ne, shift), _off(P_V1, ne, shift), _off(P_V2, ne, shift))
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _predicted_chord(S, o, u, th_h):
+    """Chord from mass ``u`` to mass ``u + shift`` (offsets ``o`` of :func:`_pair_offsets`) at
+    the midpoint predictor ``x + th_h v`` and their velocity difference, ``(d, dv)``."""
+    vx = S[o[9] + u] - S[o[3] + u]
+    vy = S[o[10] + u] - S[o[4] + u]
+    vz = S[o[11] + u] - S[o[5] + u]
+    return (S[o[6] + u] - S[o[0] + u] + th_h * vx, S[o[7] + u] - S[o[1] + u] + th_h * vy,
+            S[o[8] + u] - S[o[2] + u] + th_h * vz, vx, vy, vz)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _get3(arr, o0, o1, o2, u):
+    """Entry ``u`` of three planes of ``arr`` (offsets ``o0, o1, o2``)."""
+    return arr[o0 + u], arr[o1 + u], arr[o2 + u]
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _put3(arr, o0, o1, o2, u, a0, a1, a2):
+    """Set entry ``u`` of three planes of ``arr`` to ``a0, a1, a2``."""
+    arr[o0 + u] = a0
+    arr[o1 + u] = a1
+    arr[o2 + u] = a2
+
+
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, bfac, beltfac, W,
-                   Rm, et, er):
+def _imp_gather(x, v, et, er, ylat, ns, ne, S, FR):
+    """The state ``x, v`` into the planes of ``S`` (with ghosts) and the frames of the substep's
+    midpoint, the lateral reference and the belt-element mask per mass into ``FR``."""
+    n = ns * ne
+    o = _pair_offsets(ne, 0)
+    for k in range(n):
+        u = uint64(k)
+        for q in range(3):
+            S[o[q] + u] = x[k, q]
+            S[o[3 + q] + u] = v[k, q]
+    for p in range(6):
+        _fill_ghosts(S, p, n, 2 * ne)
+    fyl, fbm = _off(P_YLAT, ne, 0), _off(P_BMASK, ne, 0)
+    for i in range(ns):
+        for j in range(ne):
+            u = uint64(i * ne + j)
+            for q in range(3):
+                FR[_off(P_ETX + q, ne, 0) + u] = et[i, q]
+                FR[_off(P_ERX + q, ne, 0) + u] = er[i, q]
+            FR[fyl + u] = ylat[j]
+            FR[fbm + u] = 1.0 if j < ne - 1 else 0.0
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _imp_chords(S, FR, C, n, ne, h, th_h, kx, lref, a_kh, a_inv_d, ux, uy, uz, latb, kl, g_u,
+                c, vc, w):
+    """Chords ``k -> k + n_elm`` of every strip at the midpoint predictor ``x + h v / 2``: unit
+    vector and impulse rhs of the spring, projected chord and bending gradient; with ``latb`` the
+    lateral displacement / rate combination of every node (the lateral bending is linear: taken
+    at the start state). Vectorised over the masses."""
+    o = _pair_offsets(ne, ne)
+    onx, ony, onz = _off(P_NX, ne, 0), _off(P_NY, ne, 0), _off(P_NZ, ne, 0)
+    oar = _off(P_ARHS, ne, 0)
+    opx, opy, opz = _off(P_PX, ne, 0), _off(P_PY, ne, 0), _off(P_PZ, ne, 0)
+    ogx, ogy, ogz = _off(P_GX, ne, 0), _off(P_GY, ne, 0), _off(P_GZ, ne, 0)
+    for a in range(n):
+        u = uint64(a)
+        dx, dy, dz, wdx, wdy, wdz = _predicted_chord(S, o, u, th_h)
+        L = math.sqrt(dx * dx + dy * dy + dz * dz)
+        n0 = dx / L
+        n1 = dy / L
+        n2 = dz / L
+        _put3(C, onx, ony, onz, u, n0, n1, n2)
+        rate = n0 * wdx + n1 * wdy + n2 * wdz
+        C[oar + u] = h * (kx * (L - lref) + a_kh * rate) * a_inv_d
+        px, py, pz, gx, gy, gz = _bend_gradient(dx, dy, dz, ux, uy, uz)
+        _put3(C, opx, opy, opz, u, px, py, pz)
+        _put3(C, ogx, ogy, ogz, u, gx, gy, gz)
+    if latb:
+        c0, c1, c2 = c[0], c[1], c[2]
+        vc0, vc1, vc2 = vc[0], vc[1], vc[2]
+        wx, wy, wz = w[0], w[1], w[2]
+        owq, fyl = _off(P_WQ, ne, 0), _off(P_YLAT, ne, 0)
+        for a in range(n):
+            u = uint64(a)
+            rx = S[o[0] + u] - c0
+            ry = S[o[1] + u] - c1
+            rz = S[o[2] + u] - c2
+            ox, oy, oz = _cross(wx, wy, wz, rx, ry, rz)
+            q = ((S[o[3] + u] - vc0 - ox) * ux + (S[o[4] + u] - vc1 - oy) * uy
+                 + (S[o[5] + u] - vc2 - oz) * uz)
+            C[owq + u] = kl * (rx * ux + ry * uy + rz * uz - FR[fyl + u]) + g_u * q
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _imp_belt(S, FR, B, n, ne, h, th_h, w, kbt, kbl, kbr, gbt, gbl, gbr, dy0, eyx, eyy, eyz):
+    """Impulse ``h f`` of every belt element ``k -> k + 1`` (SPEC (97)-(100), midpoint predictor,
+    midpoint frames; zero where ``k`` is the last mass of its segment). Vectorised."""
+    o = _pair_offsets(ne, 1)
+    fe0, fe1, fe2 = _off(P_ETX, ne, 0), _off(P_ETY, ne, 0), _off(P_ETZ, ne, 0)
+    fr0, fr1, fr2 = _off(P_ERX, ne, 0), _off(P_ERY, ne, 0), _off(P_ERZ, ne, 0)
+    fbm = _off(P_BMASK, ne, 0)
+    ob0, ob1, ob2 = _off(P_FBX, ne, 0), _off(P_FBY, ne, 0), _off(P_FBZ, ne, 0)
+    wx, wy, wz = w[0], w[1], w[2]
+    for a in range(n):
+        u = uint64(a)
+        dx, dy, dz, vx, vy, vz = _predicted_chord(S, o, u, th_h)
+        ox, oy, oz = _cross(wx, wy, wz, dx, dy, dz)
+        vx -= ox
+        vy -= oy
+        vz -= oz
+        etx, ety, etz = _get3(FR, fe0, fe1, fe2, u)
+        erx, ery, erz = _get3(FR, fr0, fr1, fr2, u)
+        g_t = kbt * (dx * etx + dy * ety + dz * etz) + gbt * (vx * etx + vy * ety + vz * etz)
+        g_y = kbl * (dx * eyx + dy * eyy + dz * eyz - dy0) + gbl * (vx * eyx + vy * eyy
+                                                                     + vz * eyz)
+        g_r = kbr * (dx * erx + dy * ery + dz * erz) + gbr * (vx * erx + vy * ery + vz * erz)
+        hm = h * FR[fbm + u]
+        B[ob0 + u] = hm * (g_t * etx + g_y * eyx + g_r * erx)
+        B[ob1 + u] = hm * (g_t * ety + g_y * eyy + g_r * ery)
+        B[ob2 + u] = hm * (g_t * etz + g_y * eyz + g_r * erz)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _imp_rows(S, C, B, RW, n, ne, h, im, kb, b_kh, b_inv_d, cos0, sin0, ux, uy, uz, latb):
+    """Per node: the bending element of chords ``k - n_elm, k`` and its condensed matrix row; the
+    off-diagonal of the springs' system; the Woodbury rhs of the belt impulses ``B M^-1 r_b``
+    (``r_b`` of mass ``k``: element ``k`` minus element ``k - 1``); the lateral rhs (zero without
+    ``latb``). Vectorised."""
+    m = -ne
+    sv0, sv1, sv2 = _off(P_V0, ne, 0), _off(P_V1, ne, 0), _off(P_V2, ne, 0)
+    mv0, mv1, mv2 = _off(P_V0, ne, m), _off(P_V1, ne, m), _off(P_V2, ne, m)
+    pv0, pv1, pv2 = _off(P_V0, ne, ne), _off(P_V1, ne, ne), _off(P_V2, ne, ne)
+    opx, opy, opz = _off(P_PX, ne, 0), _off(P_PY, ne, 0), _off(P_PZ, ne, 0)
+    mpx, mpy, mpz = _off(P_PX, ne, m), _off(P_PY, ne, m), _off(P_PZ, ne, m)
+    ogx, ogy, ogz = _off(P_GX, ne, 0), _off(P_GY, ne, 0), _off(P_GZ, ne, 0)
+    mgx, mgy, mgz = _off(P_GX, ne, m), _off(P_GY, ne, m), _off(P_GZ, ne, m)
+    pgx, pgy, pgz = _off(P_GX, ne, ne), _off(P_GY, ne, ne), _off(P_GZ, ne, ne)
+    onx, ony, onz = _off(P_NX, ne, 0), _off(P_NY, ne, 0), _off(P_NZ, ne, 0)
+    pnx, pny, pnz = _off(P_NX, ne, ne), _off(P_NY, ne, ne), _off(P_NZ, ne, ne)
+    ob0, ob1, ob2 = _off(P_FBX, ne, 0), _off(P_FBY, ne, 0), _off(P_FBZ, ne, 0)
+    lb0, lb1, lb2 = _off(P_FBX, ne, -1), _off(P_FBY, ne, -1), _off(P_FBZ, ne, -1)
+    pb0, pb1, pb2 = _off(P_FBX, ne, ne), _off(P_FBY, ne, ne), _off(P_FBZ, ne, ne)
+    qb0, qb1, qb2 = _off(P_FBX, ne, ne - 1), _off(P_FBY, ne, ne - 1), _off(P_FBZ, ne, ne - 1)
+    rbr, rbd = _off(P_BRHS, ne, 0), _off(P_BD, ne, 0)
+    rbe, rbg = _off(P_BE, ne, 0), _off(P_BG, ne, 0)
+    rao, rmu = _off(P_AOFF, ne, 0), _off(P_MU, ne, 0)
+    for a in range(n):
+        u = uint64(a)
+        ax, ay, az = _get3(C, mpx, mpy, mpz, u)
+        bx, by, bz = _get3(C, opx, opy, opz, u)
+        crx, cry, crz = _cross(ax, ay, az, bx, by, bz)
+        # the angle rotated back by phi0 (_turning_angle without its scalar fast path)
+        sn = crx * ux + cry * uy + crz * uz
+        cs = ax * bx + ay * by + az * bz
+        dphi = atan2_inline(sn * cos0 - cs * sin0, cs * cos0 + sn * sin0)
+        ga0, ga1, ga2 = _get3(C, mgx, mgy, mgz, u)
+        gb0, gb1, gb2 = _get3(C, ogx, ogy, ogz, u)
+        gc0, gc1, gc2 = _get3(C, pgx, pgy, pgz, u)
+        rate = ((ga0 * (S[mv0 + u] - S[sv0 + u]) + gb0 * (S[pv0 + u] - S[sv0 + u]))
+                + (ga1 * (S[mv1 + u] - S[sv1 + u]) + gb1 * (S[pv1 + u] - S[sv1 + u]))
+                + (ga2 * (S[mv2 + u] - S[sv2 + u]) + gb2 * (S[pv2 + u] - S[sv2 + u])))
+        RW[rbr + u] = h * (kb * dphi + b_kh * rate) * b_inv_d
+        m0 = -(ga0 + gb0)
+        m1 = -(ga1 + gb1)
+        m2 = -(ga2 + gb2)
+        s0 = ((ga0 * ga0 + m0 * m0 + gb0 * gb0) + (ga1 * ga1 + m1 * m1 + gb1 * gb1)
+              + (ga2 * ga2 + m2 * m2 + gb2 * gb2))
+        s1 = ((m0 * gb0 - gb0 * (gb0 + gc0)) + (m1 * gb1 - gb1 * (gb1 + gc1))
+              + (m2 * gb2 - gb2 * (gb2 + gc2)))
+        s2 = gb0 * gc0 + gb1 * gc1 + gb2 * gc2
+        RW[rbd + u] = b_inv_d + im * s0
+        RW[rbe + u] = im * s1
+        RW[rbg + u] = im * s2
+        n0, n1, n2 = _get3(C, onx, ony, onz, u)
+        RW[rao + u] = -im * (n0 * C[pnx + u] + n1 * C[pny + u] + n2 * C[pnz + u])
+        dbx = (B[pb0 + u] - B[qb0 + u]) - (B[ob0 + u] - B[lb0 + u])
+        dby = (B[pb1 + u] - B[qb1 + u]) - (B[ob1 + u] - B[lb1 + u])
+        dbz = (B[pb2 + u] - B[qb2 + u]) - (B[ob2 + u] - B[lb2 + u])
+        RW[rmu + u] = im * (n0 * dbx + n1 * dby + n2 * dbz)
+    rlr = _off(P_LRR, ne, 0)
+    if latb:
+        w2, w1, w0, w_1, w_2 = (_off(P_WQ, ne, -2 * ne), _off(P_WQ, ne, m), _off(P_WQ, ne, 0),
+                                _off(P_WQ, ne, ne), _off(P_WQ, ne, 2 * ne))
+        for a in range(n):
+            u = uint64(a)
+            RW[rlr + u] = -h * (C[w2 + u] - 4.0 * C[w1 + u] + 6.0 * C[w0 + u] - 4.0 * C[w_1 + u]
+                                + C[w_2 + u])
+    else:
+        for a in range(n):
+            RW[rlr + uint64(a)] = 0.0
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _imp_increments(C, B, RW, FR, E, n, ne, im, ux, uy, uz, eyx, eyy, eyz):
+    """Velocity increments of the strip families and ``P_s^-1 r_b`` (lateral bending along the
+    spin axis, the bending impulses of the elements at nodes ``k - n_elm, k, k + n_elm``, the
+    strip springs of chords ``k - n_elm`` and ``k`` with their response to the belt impulse
+    ``-B^T mu``, and the belt impulse itself), projected on the frame of their segment at the
+    substep's midpoint (``e_t, e_y, e_r`` components). Vectorised."""
+    m = -ne
+    rbr, mbr, pbr = _off(P_BRHS, ne, 0), _off(P_BRHS, ne, m), _off(P_BRHS, ne, ne)
+    rlr, rmu, mmu = _off(P_LRR, ne, 0), _off(P_MU, ne, 0), _off(P_MU, ne, m)
+    oar, mar = _off(P_ARHS, ne, 0), _off(P_ARHS, ne, m)
+    ogx, ogy, ogz = _off(P_GX, ne, 0), _off(P_GY, ne, 0), _off(P_GZ, ne, 0)
+    mgx, mgy, mgz = _off(P_GX, ne, m), _off(P_GY, ne, m), _off(P_GZ, ne, m)
+    onx, ony, onz = _off(P_NX, ne, 0), _off(P_NY, ne, 0), _off(P_NZ, ne, 0)
+    mnx, mny, mnz = _off(P_NX, ne, m), _off(P_NY, ne, m), _off(P_NZ, ne, m)
+    ob0, ob1, ob2 = _off(P_FBX, ne, 0), _off(P_FBY, ne, 0), _off(P_FBZ, ne, 0)
+    lb0, lb1, lb2 = _off(P_FBX, ne, -1), _off(P_FBY, ne, -1), _off(P_FBZ, ne, -1)
+    fe0, fe1, fe2 = _off(P_ETX, ne, 0), _off(P_ETY, ne, 0), _off(P_ETZ, ne, 0)
+    fr0, fr1, fr2 = _off(P_ERX, ne, 0), _off(P_ERY, ne, 0), _off(P_ERZ, ne, 0)
+    zt, zy, zr = _off(P_ZT, ne, 0), _off(P_ZY, ne, 0), _off(P_ZR, ne, 0)
+    for a in range(n):
+        u = uint64(a)
+        lam = RW[rbr + u] * im
+        lam_m = RW[mbr + u] * im
+        lam_p = RW[pbr + u] * im
+        lat = RW[rlr + u]
+        sp = C[oar + u] + RW[rmu + u]
+        sp_m = C[mar + u] + RW[mmu + u]
+        ga0, ga1, ga2 = _get3(C, mgx, mgy, mgz, u)
+        gb0, gb1, gb2 = _get3(C, ogx, ogy, ogz, u)
+        rbx = B[ob0 + u] - B[lb0 + u]
+        rby = B[ob1 + u] - B[lb1 + u]
+        rbz = B[ob2 + u] - B[lb2 + u]
+        dvx = im * (C[onx + u] * sp - C[mnx + u] * sp_m + rbx) + (
+            lat * ux - lam_m * ga0 + lam * (ga0 + gb0) - lam_p * gb0)
+        dvy = im * (C[ony + u] * sp - C[mny + u] * sp_m + rby) + (
+            lat * uy - lam_m * ga1 + lam * (ga1 + gb1) - lam_p * gb1)
+        dvz = im * (C[onz + u] * sp - C[mnz + u] * sp_m + rbz) + (
+            lat * uz - lam_m * ga2 + lam * (ga2 + gb2) - lam_p * gb2)
+        E[zt + u] = dvx * FR[fe0 + u] + dvy * FR[fe1 + u] + dvz * FR[fe2 + u]
+        E[zy + u] = dvx * eyx + dvy * eyy + dvz * eyz
+        E[zr + u] = dvx * FR[fr0 + u] + dvy * FR[fr1 + u] + dvz * FR[fr2 + u]
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _imp_update(E, FR, x, v, n, ne, h, theta, eyx, eyy, eyz):
+    """``x += h (v + theta dv)``, ``v += dv`` of every mass, ``dv`` from its frame components."""
+    zt, zy, zr = _off(P_ZT, ne, 0), _off(P_ZY, ne, 0), _off(P_ZR, ne, 0)
+    fe0, fe1, fe2 = _off(P_ETX, ne, 0), _off(P_ETY, ne, 0), _off(P_ETZ, ne, 0)
+    fr0, fr1, fr2 = _off(P_ERX, ne, 0), _off(P_ERY, ne, 0), _off(P_ERZ, ne, 0)
+    for k in range(n):
+        u = uint64(k)
+        ct, cy, cr = _get3(E, zt, zy, zr, u)
+        dvx = ct * FR[fe0 + u] + cy * eyx + cr * FR[fr0 + u]
+        dvy = ct * FR[fe1 + u] + cy * eyy + cr * FR[fr1 + u]
+        dvz = ct * FR[fe2 + u] + cy * eyz + cr * FR[fr2 + u]
+        x[k, 0] += h * (v[k, 0] + theta * dvx)
+        x[k, 1] += h * (v[k, 1] + theta * dvy)
+        x[k, 2] += h * (v[k, 2] + theta * dvz)
+        v[k, 0] += dvx
+        v[k, 1] += dvy
+        v[k, 2] += dvz
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, bfac, beltfac,
+                   imp, cw, Rm, et, er):
     """Stiff sub-flow of one substep: lateral bending, in-plane bending, circumferential springs,
     belt elements and the drift, each linearised implicitly (theta-method).
 
@@ -632,12 +945,14 @@ def implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, 
     the same cyclic tridiagonal matrix), and ``P_b`` block diagonal: per segment and frame
     direction the tridiagonal chain of :func:`belt_factor` (``beltfac``).
 
-    ``x, v`` are advanced in place; ``W`` is an ``(N_WORK, n_seg, n_elm)`` work array, ``Rm``
-    (3, 3), ``et``, ``er`` (n_seg, 3) receive the rim pose and segment frames at the substep's
-    midpoint.
+    ``x, v`` are advanced in place; ``imp`` holds the work planes (:func:`implicit_work`; each
+    element-wise pass is a vectorised loop over the masses reading other arrays than the one it
+    writes), ``cw`` is an ``(N_CYCLIC_WORK, n_seg, n_elm)`` work array, ``Rm`` (3, 3), ``et``,
+    ``er`` (n_seg, 3) receive the rim pose and segment frames at the substep's midpoint.
     """
     ns = LI[I_NS]
     ne = LI[I_NE]
+    n = ns * ne
     latb = LI[I_LATBEND] != 0
     im = 1.0 / LF[F_MASS]
     ux = R[0, 1]
@@ -661,172 +976,44 @@ def implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, 
     # lateral bending
     kl = LF[F_KLAT]
     g_u = theta * h * kl + LF[F_CLAT]
-    wx = w[0]
-    wy = w[1]
-    wz = w[2]
-    # ---- chords e -> e + 1 of every strip at the midpoint predictor x + h v / 2: unit vector and
-    # impulse rhs of the spring, projected chord and bending gradient; lateral displacement / rate
-    # combination of every node (the lateral bending is linear: taken at the start state)
-    for e in range(ns):
-        ep = e + 1 if e + 1 < ns else 0
-        for j in range(ne):
-            a = e * ne + j
-            b = ep * ne + j
-            dx = x[b, 0] - x[a, 0] + th_h * (v[b, 0] - v[a, 0])
-            dy = x[b, 1] - x[a, 1] + th_h * (v[b, 1] - v[a, 1])
-            dz = x[b, 2] - x[a, 2] + th_h * (v[b, 2] - v[a, 2])
-            L = math.sqrt(dx * dx + dy * dy + dz * dz)
-            n0 = dx / L
-            n1 = dy / L
-            n2 = dz / L
-            W[W_NX, e, j] = n0
-            W[W_NY, e, j] = n1
-            W[W_NZ, e, j] = n2
-            rate = n0 * (v[b, 0] - v[a, 0]) + n1 * (v[b, 1] - v[a, 1]) + n2 * (v[b, 2] - v[a, 2])
-            W[W_ARHS, e, j] = h * (kx * (L - lref) + a_kh * rate) * a_inv_d
-            px, py, pz, gx, gy, gz = _bend_gradient(dx, dy, dz, ux, uy, uz)
-            W[W_PX, e, j] = px
-            W[W_PY, e, j] = py
-            W[W_PZ, e, j] = pz
-            W[W_GX, e, j] = gx
-            W[W_GY, e, j] = gy
-            W[W_GZ, e, j] = gz
-            if latb:
-                rx = x[a, 0] - c[0]
-                ry = x[a, 1] - c[1]
-                rz = x[a, 2] - c[2]
-                ox, oy, oz = _cross(wx, wy, wz, rx, ry, rz)
-                u = ((v[a, 0] - vc[0] - ox) * ux + (v[a, 1] - vc[1] - oy) * uy
-                     + (v[a, 2] - vc[2] - oz) * uz)
-                W[W_WQ, e, j] = kl * (rx * ux + ry * uy + rz * uz - ylat[j]) + g_u * u
-    # ---- belt impulses on the masses, r_b = h f_b (midpoint predictor, midpoint frames)
+    S, FR, C, B, RW, E = (imp[IMP_STATE], imp[IMP_FRAME], imp[IMP_CHORD], imp[IMP_BELT],
+                          imp[IMP_ROW], imp[IMP_INC])
+    g = 2 * ne
+    # ---- the state into the planes; the frames of the substep's midpoint per mass
     rotate_rim(R, w, th_h, Rm)
     segment_frames(Rm, cth, sth, et, er)
     eyx, eyy, eyz = Rm[0, 1], Rm[1, 1], Rm[2, 1]
-    # per direction t, y, r: stiffness and the rate factor k (theta - 1/2) h + c of g
+    _imp_gather(x, v, et, er, ylat, ns, ne, S, FR)
+    # ---- chords k -> k + n_elm of every strip at the midpoint predictor
+    _imp_chords(S, FR, C, n, ne, h, th_h, kx, lref, a_kh, a_inv_d, ux, uy, uz, latb, kl, g_u,
+                c, vc, w)
+    for p in (P_NX, P_NY, P_NZ, P_PX, P_PY, P_PZ, P_GX, P_GY, P_GZ, P_WQ):
+        _fill_ghosts(C, p, n, g)
+    # ---- belt impulses, r_b = h f_b (midpoint predictor, midpoint frames); per direction t, y,
+    # r the stiffness and the rate factor k (theta - 1/2) h + c of g
     kbt, kbl, kbr = LF[F_KBT], LF[F_KBL], LF[F_KBR]
-    gbt, gbl, gbr = (kbt * (theta - 0.5) * h + LF[F_CBT], kbl * (theta - 0.5) * h + LF[F_CBL],
-                     kbr * (theta - 0.5) * h + LF[F_CBR])
-    dy0 = LF[F_DY]
-    for i in range(ns):
-        etx, ety, etz, erx, ery, erz = _segment_frame(et, er, i)
-        # element j pushes mass j by +f and mass j + 1 by -f: mass j gets f_j - f_{j-1}
-        fpx = 0.0
-        fpy = 0.0
-        fpz = 0.0
-        for j in range(ne):
-            fx = 0.0
-            fy = 0.0
-            fz = 0.0
-            if j < ne - 1:
-                k1 = i * ne + j
-                k2 = k1 + 1
-                vx = v[k2, 0] - v[k1, 0]
-                vy = v[k2, 1] - v[k1, 1]
-                vz = v[k2, 2] - v[k1, 2]
-                dx = x[k2, 0] - x[k1, 0] + th_h * vx
-                dy = x[k2, 1] - x[k1, 1] + th_h * vy
-                dz = x[k2, 2] - x[k1, 2] + th_h * vz
-                ox, oy, oz = _cross(wx, wy, wz, dx, dy, dz)
-                vx -= ox
-                vy -= oy
-                vz -= oz
-                g_t = kbt * (dx * etx + dy * ety + dz * etz) + gbt * (vx * etx + vy * ety
-                                                                     + vz * etz)
-                g_y = kbl * (dx * eyx + dy * eyy + dz * eyz - dy0) + gbl * (vx * eyx + vy * eyy
-                                                                             + vz * eyz)
-                g_r = kbr * (dx * erx + dy * ery + dz * erz) + gbr * (vx * erx + vy * ery
-                                                                     + vz * erz)
-                fx = h * (g_t * etx + g_y * eyx + g_r * erx)
-                fy = h * (g_t * ety + g_y * eyy + g_r * ery)
-                fz = h * (g_t * etz + g_y * eyz + g_r * erz)
-            W[W_RBX, i, j] = fx - fpx
-            W[W_RBY, i, j] = fy - fpy
-            W[W_RBZ, i, j] = fz - fpz
-            fpx = fx
-            fpy = fy
-            fpz = fz
-    # ---- per node i: bending element (chords i-1, i), its condensed matrix row; lateral rhs;
-    # off-diagonal of the springs' system; Woodbury rhs of the belt impulses, B M^-1 r_b
-    for i in range(ns):
-        ip = i + 1 if i + 1 < ns else 0
-        im1 = i - 1 if i > 0 else ns - 1
-        ip2 = ip + 1 if ip + 1 < ns else 0
-        im2 = im1 - 1 if im1 > 0 else ns - 1
-        for j in range(ne):
-            ka = im1 * ne + j
-            kb_ = i * ne + j
-            kc = ip * ne + j
-            ax, ay, az = _plane3(W, W_PX, im1, j)
-            bx, by, bz = _plane3(W, W_PX, i, j)
-            crx, cry, crz = _cross(ax, ay, az, bx, by, bz)
-            dphi = _turning_angle(crx * ux + cry * uy + crz * uz, ax * bx + ay * by + az * bz, cos0,
-                                  sin0)
-            ga0, ga1, ga2 = _plane3(W, W_GX, im1, j)
-            gb0, gb1, gb2 = _plane3(W, W_GX, i, j)
-            rate = ((ga0 * (v[ka, 0] - v[kb_, 0]) + gb0 * (v[kc, 0] - v[kb_, 0]))
-                    + (ga1 * (v[ka, 1] - v[kb_, 1]) + gb1 * (v[kc, 1] - v[kb_, 1]))
-                    + (ga2 * (v[ka, 2] - v[kb_, 2]) + gb2 * (v[kc, 2] - v[kb_, 2])))
-            W[W_BRHS, i, j] = h * (kb * dphi + b_kh * rate) * b_inv_d
-            gc0 = W[W_GX, ip, j]
-            gc1 = W[W_GY, ip, j]
-            gc2 = W[W_GZ, ip, j]
-            m0 = -(ga0 + gb0)
-            m1 = -(ga1 + gb1)
-            m2 = -(ga2 + gb2)
-            s0 = ((ga0 * ga0 + m0 * m0 + gb0 * gb0) + (ga1 * ga1 + m1 * m1 + gb1 * gb1)
-                  + (ga2 * ga2 + m2 * m2 + gb2 * gb2))
-            s1 = ((m0 * gb0 - gb0 * (gb0 + gc0)) + (m1 * gb1 - gb1 * (gb1 + gc1))
-                  + (m2 * gb2 - gb2 * (gb2 + gc2)))
-            s2 = gb0 * gc0 + gb1 * gc1 + gb2 * gc2
-            W[W_BD, i, j] = b_inv_d + im * s0
-            W[W_BE, i, j] = im * s1
-            W[W_BG, i, j] = im * s2
-            W[W_AOFF, i, j] = -im * (W[W_NX, i, j] * W[W_NX, ip, j] + W[W_NY, i, j] * W[W_NY, ip, j]
-                                     + W[W_NZ, i, j] * W[W_NZ, ip, j])
-            W[W_MU, i, j] = im * (W[W_NX, i, j] * (W[W_RBX, ip, j] - W[W_RBX, i, j])
-                                  + W[W_NY, i, j] * (W[W_RBY, ip, j] - W[W_RBY, i, j])
-                                  + W[W_NZ, i, j] * (W[W_RBZ, ip, j] - W[W_RBZ, i, j]))
-            if latb:
-                W[W_LRR, i, j] = -h * (W[W_WQ, im2, j] - 4.0 * W[W_WQ, im1, j]
-                                       + 6.0 * W[W_WQ, i, j] - 4.0 * W[W_WQ, ip, j]
-                                       + W[W_WQ, ip2, j])
+    _imp_belt(S, FR, B, n, ne, h, th_h, w, kbt, kbl, kbr, kbt * (theta - 0.5) * h + LF[F_CBT],
+              kbl * (theta - 0.5) * h + LF[F_CBL], kbr * (theta - 0.5) * h + LF[F_CBR],
+              LF[F_DY], eyx, eyy, eyz)
+    for p in (P_FBX, P_FBY, P_FBZ):
+        _fill_ghosts(B, p, n, g)
+    # ---- per node: bending element, condensed matrix rows, lateral rhs, Woodbury rhs
+    _imp_rows(S, C, B, RW, n, ne, h, im, kb, b_kh, b_inv_d, cos0, sin0, ux, uy, uz, latb)
     # ---- banded solves, all strips at once
-    penta_factor_solve(W[W_BD], W[W_BE], W[W_BG], bfac, W[W_BRHS])
+    penta_factor_solve(_plane_view(RW, P_BD, ns, ne), _plane_view(RW, P_BE, ns, ne),
+                       _plane_view(RW, P_BG, ns, ne), bfac, _plane_view(RW, P_BRHS, ns, ne))
     if latb:
-        penta_solve(latfac, W[W_LRR])
-    cyclic_solve(a_diag, W[W_AOFF], W[W_ARHS], W[W_MU], W[W_Y], W[W_Z], W[W_CP], W[W_DP],
-                 W[W_UP])
-    # ---- velocity increments of the strip families and P_s^-1 r_b, projected on the frame of
-    # their segment at the substep's midpoint (planes W_PX..W_PZ: e_t, e_y, e_r components)
-    for i in range(ns):
-        ip = i + 1 if i + 1 < ns else 0
-        im1 = i - 1 if i > 0 else ns - 1
-        etx, ety, etz, erx, ery, erz = _segment_frame(et, er, i)
-        for j in range(ne):
-            lam = W[W_BRHS, i, j] * im
-            lam_m = W[W_BRHS, im1, j] * im
-            lam_p = W[W_BRHS, ip, j] * im
-            lat = W[W_LRR, i, j] if latb else 0.0
-            sp = W[W_ARHS, i, j] + W[W_MU, i, j]
-            sp_m = W[W_ARHS, im1, j] + W[W_MU, im1, j]
-            # lateral bending along the spin axis, the bending impulses of the elements at nodes
-            # i - 1, i, i + 1, the strip springs of chords i - 1 and i with their response to the
-            # belt impulse (-B^T mu), and the belt impulse itself
-            ga0, ga1, ga2 = _plane3(W, W_GX, im1, j)
-            gb0, gb1, gb2 = _plane3(W, W_GX, i, j)
-            dvx = im * (W[W_NX, i, j] * sp - W[W_NX, im1, j] * sp_m + W[W_RBX, i, j]) + (
-                lat * ux - lam_m * ga0 + lam * (ga0 + gb0) - lam_p * gb0)
-            dvy = im * (W[W_NY, i, j] * sp - W[W_NY, im1, j] * sp_m + W[W_RBY, i, j]) + (
-                lat * uy - lam_m * ga1 + lam * (ga1 + gb1) - lam_p * gb1)
-            dvz = im * (W[W_NZ, i, j] * sp - W[W_NZ, im1, j] * sp_m + W[W_RBZ, i, j]) + (
-                lat * uz - lam_m * ga2 + lam * (ga2 + gb2) - lam_p * gb2)
-            W[W_PX, i, j] = dvx * etx + dvy * ety + dvz * etz
-            W[W_PY, i, j] = dvx * eyx + dvy * eyy + dvz * eyz
-            W[W_PZ, i, j] = dvx * erx + dvy * ery + dvz * erz
+        penta_solve(latfac, _plane_view(RW, P_LRR, ns, ne))
+    cyclic_solve(a_diag, _plane_view(RW, P_AOFF, ns, ne), _plane_view(C, P_ARHS, ns, ne),
+                 _plane_view(RW, P_MU, ns, ne), cw[0], cw[1], cw[2], cw[3], cw[4])
+    _fill_ghosts(C, P_ARHS, n, g)
+    _fill_ghosts(RW, P_BRHS, n, g)
+    _fill_ghosts(RW, P_MU, n, g)
+    # ---- velocity increments in the frames of their segments
+    _imp_increments(C, B, RW, FR, E, n, ne, im, ux, uy, uz, eyx, eyy, eyz)
     # ---- the belt chains P_b^-1 M along e_t, e_y, e_r, all segments at once
     for q in range(3):
-        Zq = W[W_PX + q]
+        Zq = _plane_view(E, P_ZT + q, ns, ne)
         for i in range(ns):
             Zq[i, 0] *= beltfac[2 * q + 1, 0]
         for j in range(1, ne):
@@ -839,22 +1026,7 @@ def implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, 
             for i in range(ns):
                 Zq[i, j] -= cj * Zq[i, j + 1]
     # ---- the update of every mass
-    for i in range(ns):
-        etx, ety, etz, erx, ery, erz = _segment_frame(et, er, i)
-        for j in range(ne):
-            k = i * ne + j
-            zt = W[W_PX, i, j]
-            zy = W[W_PY, i, j]
-            zr = W[W_PZ, i, j]
-            dvx = zt * etx + zy * eyx + zr * erx
-            dvy = zt * ety + zy * eyy + zr * ery
-            dvz = zt * etz + zy * eyz + zr * erz
-            x[k, 0] += h * (v[k, 0] + theta * dvx)
-            x[k, 1] += h * (v[k, 1] + theta * dvy)
-            x[k, 2] += h * (v[k, 2] + theta * dvz)
-            v[k, 0] += dvx
-            v[k, 1] += dvy
-            v[k, 2] += dvz
+    _imp_update(E, FR, x, v, n, ne, h, theta, eyx, eyy, eyz)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -1347,12 +1519,13 @@ def _evaluate(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et,
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth, ylat, tip_off,
             c0, R0, vc, w, dt, nsub, law_addr, lpar, gcode, gpar, terrain, summary,
-            tips, rows, owner, out, gq, latfac):
+            tips, rows, owner, out, gq, latfac, imp):
     """Advance the structure over one MuJoCo step ``dt`` in ``nsub`` substeps.
 
     The rim moves with constant twist ``(vc, w)`` from pose ``(c0, R0)`` (linear interpolation of
     the pose over the step). ``latfac`` is the lateral-bending factor for the substep ``dt / nsub``
-    (:func:`hsstm_mj.tire.structure.lateral_factor`). ``f`` holds the explicit forces at the
+    (:func:`hsstm_mj.tire.structure.lateral_factor`), ``imp`` the work planes of the implicit part
+    (:func:`implicit_work`, kept by the tire). ``f`` holds the explicit forces at the
     current state on entry (FSAL) and on exit; ``wrench0`` (9,) the matching reaction on the rim
     (force, moment) and the total contact force. The candidate masses of the step are selected
     first (:func:`select_candidates`, ``gq`` an ``(n_tips, 4)`` work array). ``summary`` receives
@@ -1391,7 +1564,7 @@ def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth
         for p in range(3):
             R[q, p] = R0[q, p]
     chord = np.empty((N, 4))
-    W = np.empty((N_WORK, ns, ne))
+    cw = np.empty((N_CYCLIC_WORK, ns, ne))
     bfac = np.empty((7, ns, ne))
     theta = LF[F_THETA]
     beltfac = np.empty((N_BELT_FACTOR, ne))
@@ -1421,7 +1594,7 @@ def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth
         else:
             # (c, R) is the rim pose at the start of the substep
             implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, bfac,
-                           beltfac, W, Rm, et, er)
+                           beltfac, imp, cw, Rm, et, er)
         # rim pose at the end of the substep
         tau = (s + 1) * h
         rotate_rim(R0, w, tau, R)

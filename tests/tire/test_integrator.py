@@ -261,6 +261,59 @@ def test_rolling_resistance_converges_to_the_explicit_integrator(ltx):
     assert err[14] > 2.0 * err[28]
 
 
+def test_implicit_part_does_not_see_the_seam_of_the_ring(ltx):
+    """The implicit part keeps the ring in flat planes with ghost entries at its seam (segment 0
+    follows segment n_seg - 1). Reference: the same tire with its segments relabelled cyclically
+    (the seam moved by 7 segments: positions, velocities and segment angles rolled together) is
+    the same mechanical system, so the update must be the same up to the round-off of the cyclic
+    solves, which start their elimination at another segment (measured 1e-15 of the largest
+    velocity increment; a ghost off by one segment gives an error of order one)."""
+    tire = HsstmTire(ltx)
+    rig = WheelRig(tire, GroundShape.flat(0.0), speed=10.0, z0=ltx.unloaded_radius - 0.017,
+                   omega0=free_rolling_omega(ltx, 10.0, 0.017), load_n=5000.0, wheel_mass=30.0,
+                   spin_inertia=1.2, damping=3000.0)
+    rig.reset()
+    for _ in range(40):
+        rig.step(1e-3)
+    lay = tire.layout
+    w = rig.wheel_state()
+    ns, ne = lay.n_seg, lay.n_elm
+    h = 1e-3 / tire.substeps(1e-3)
+    beltfac = np.empty((sk.N_BELT_FACTOR, ne))
+    sk.belt_factor(lay.LF, ne, h, lay.LF[sk.F_THETA], beltfac)
+
+    def update(x, v, cth, sth):
+        x, v = x.copy(), v.copy()
+        sk.implicit_stiff(x, v, h, lay.LF[sk.F_THETA], lay.LI, lay.LF, cth, sth, lay.ylat,
+                          np.array(w.position), np.array(w.rotation), np.array(w.velocity),
+                          np.array(w.angular_velocity), st.lateral_factor(lay, h),
+                          np.empty((7, ns, ne)), beltfac, sk.implicit_work(),
+                          np.empty((sk.N_CYCLIC_WORK, ns, ne)), np.empty((3, 3)),
+                          np.empty((ns, 3)), np.empty((ns, 3)))
+        return x, v
+
+    def roll(a, k):
+        return np.roll(a.reshape(ns, ne, -1), k, axis=0).reshape(a.shape)
+
+    x0, v0 = tire.x.copy(), tire.v.copy()
+    x1, v1 = update(x0, v0, lay.cth, lay.sth)
+    xr, vr = update(roll(x0, 7), roll(v0, 7), np.roll(lay.cth, 7), np.roll(lay.sth, 7))
+    dv = v1 - v0
+    assert np.abs(dv).max() > 1e-3                       # the step does something
+    assert np.abs(roll(vr, -7) - v1).max() < 1e-9 * np.abs(dv).max()
+    assert np.abs(roll(xr, -7) - x1).max() < 1e-12
+
+
+def test_implicit_work_planes_hold_the_largest_layout():
+    """Reference: the loader's ranges (hsstm_mj.tire.params.INTEGERS). A plane of the implicit
+    part's work arrays holds the masses and 2 n_elm ghosts on either side at a compile-time
+    stride, so the largest layout a tire file may ask for must fit it."""
+    from hsstm_mj.tire.params import INTEGERS
+    n_seg, n_elm = INTEGERS["n_seg"][2], INTEGERS["n_elm"][2]
+    assert n_seg * n_elm + 4 * n_elm <= sk.IMP_PLANE
+    assert [a.size for a in sk.implicit_work()] == [n * sk.IMP_PLANE for n in sk.IMP_PLANES]
+
+
 def test_implicit_contact_damping_solves_the_trapezoidal_kick():
     """Reference: the definition. With ``C_k = sum_q c_q d_q d_q^T`` over the tips of mass ``k``,
     the corrected force solves ``(I + alpha C_k) F_k = f_k`` (numpy solve); masses without
