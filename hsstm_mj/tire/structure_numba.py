@@ -1268,6 +1268,10 @@ def tip_kinematics(x, v, nrm, LI, LF, tip_off, cand, w, tips, rows, owner):
     ne = LI[I_NE]
     ntip = LI[I_NTIP]
     tread = LF[F_TREAD]
+    # the per-tip constants read once (stores to ``tips`` could alias ``LF``: LLVM reloads them)
+    area, ktt, ktl, ktr = LF[F_TIPAREA], LF[F_KTT], LF[F_KTL], LF[F_KTR]
+    tip_mass = LF[F_MASS] / ntip
+    wx, wy, wz = w[0], w[1], w[2]
     n = 0
     for k in range(x.shape[0]):
         if cand[k] == 0:
@@ -1295,7 +1299,7 @@ def tip_kinematics(x, v, nrm, LI, LF, tip_off, cand, w, tips, rows, owner):
             px = ot * tx + oy * lx + tread * rx
             py = ot * ty + oy * ly + tread * ry
             pz = ot * tz + oy * lz + tread * rz
-            ox, oyy, oz = _cross(w[0], w[1], w[2], px, py, pz)
+            ox, oyy, oz = _cross(wx, wy, wz, px, py, pz)
             tips[n, 0] = x[k, 0] + px
             tips[n, 1] = x[k, 1] + py
             tips[n, 2] = x[k, 2] + pz
@@ -1311,11 +1315,11 @@ def tip_kinematics(x, v, nrm, LI, LF, tip_off, cand, w, tips, rows, owner):
             tips[n, 12] = rx
             tips[n, 13] = ry
             tips[n, 14] = rz
-            tips[n, T_AREA] = LF[F_TIPAREA]
-            tips[n, T_KT] = LF[F_KTT]
-            tips[n, T_KL] = LF[F_KTL]
-            tips[n, T_KR] = LF[F_KTR]
-            tips[n, T_MASS] = LF[F_MASS] / ntip
+            tips[n, T_AREA] = area
+            tips[n, T_KT] = ktt
+            tips[n, T_KL] = ktl
+            tips[n, T_KR] = ktr
+            tips[n, T_MASS] = tip_mass
             rows[n] = k * ntip + q
             owner[n] = k
             n += 1
