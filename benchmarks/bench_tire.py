@@ -86,9 +86,9 @@ def _loop_restore(n, x, v, x0, v0):
 
 
 @njit
-def _loop_forces(n, x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et, er, wr):
+def _loop_forces(n, x, v, f, nrm, imp, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et, er, wr):
     for _ in range(n):
-        sk.explicit_forces(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et, er,
+        sk.explicit_forces(x, v, f, nrm, imp, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et, er,
                            LI[sk.I_EXPLICIT] != 0, wr)
 
 
@@ -151,7 +151,7 @@ def kernel_times(tire, rig, repeats: int = 9, number: int = 100) -> dict:
     v[:] = v0
     f = np.empty((n, 3))
     nrm = tire.nrm.copy()
-    t["explicit_forces"] = timed(_loop_forces, x, v, f, nrm, np.empty((n, 4)), lay.LI, lay.LF,
+    t["explicit_forces"] = timed(_loop_forces, x, v, f, nrm, tire._imp, lay.LI, lay.LF,
                                  lay.tab, lay.cth, lay.sth, lay.ylat, c, R, vc, om,
                                  np.empty((ns, 3)), np.empty((ns, 3)), np.empty(6))
     cand = tire.cand.copy()
@@ -281,7 +281,7 @@ def force_kernel_speedup() -> dict:
     w = np.array([0.0, 25.0, 0.0])
     f = np.zeros_like(x)
     nrm = np.zeros_like(x)
-    ch = np.zeros((lay.n_mass, 4))
+    ch = sk.implicit_work()
     et = np.zeros((lay.n_seg, 3))
     er = np.zeros((lay.n_seg, 3))
     wr = np.zeros(6)

@@ -138,7 +138,7 @@ class HsstmTire(TireModel):
                          np.asarray(wheel.velocity, float),
                          np.asarray(wheel.angular_velocity, float), self._law_addr, self.lpar,
                          gcode, gpar, tarr, self.summary, self._tips, self._rows, self._owner,
-                         self._out, 0.0)
+                         self._out, 0.0, self._imp)
         self.wrench0[6:] = self.contact_forces().sum(axis=0) if self.summary[sk.S_NTIPS] else 0.0
 
     def substeps(self, dt: float) -> int:

@@ -270,7 +270,86 @@ def _bend(v, f, ia, ib, ic, ax, ay, az, bx, by, bz, ux, uy, uz, k, c, cos0, sin0
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def explicit_forces(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et, er,
+def _gather_planes(src, n, ne, S, p0):
+    """The ``(n, 3)`` array ``src`` into planes ``p0 .. p0 + 2`` of ``S``, with their ghosts."""
+    o0, o1, o2 = _off(p0, ne, 0), _off(p0 + 1, ne, 0), _off(p0 + 2, ne, 0)
+    for k in range(n):
+        _put3(S, o0, o1, o2, uint64(k), src[k, 0], src[k, 1], src[k, 2])
+    for q in range(3):
+        _fill_ghosts(S, p0 + q, n, 2 * ne)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _fill_masks(ns, ne, FR):
+    """The masks of the lateral neighbours of every mass (``j < n_elm - 1``: also the belt
+    element ``k -> k + 1`` exists; ``j > 0``) into ``FR``."""
+    fbm, flm = _off(P_BMASK, ne, 0), _off(P_LMASK, ne, 0)
+    for i in range(ns):
+        for j in range(ne):
+            u = uint64(i * ne + j)
+            FR[fbm + u] = 1.0 if j < ne - 1 else 0.0
+            FR[flm + u] = 1.0 if j > 0 else 0.0
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _ef_chords(S, C, n, ne):
+    """Chord of every strip to the next mass ``k + n_elm`` and its inverse length (planes
+    ``P_CDX .. P_CIL`` of ``C``). Vectorised."""
+    o = _pair_offsets(ne, ne)
+    ocx, ocy, ocz, oil = (_off(P_CDX, ne, 0), _off(P_CDY, ne, 0), _off(P_CDZ, ne, 0),
+                          _off(P_CIL, ne, 0))
+    for a in range(n):
+        u = uint64(a)
+        dx, dy, dz = S[o[6] + u] - S[o[0] + u], S[o[7] + u] - S[o[1] + u], S[o[8] + u] - S[o[2] + u]
+        _put3(C, ocx, ocy, ocz, u, dx, dy, dz)
+        C[oil + u] = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _ef_normals(S, C, FR, E, n, ne, pf, tref, weight, pretension):
+    """Outward normal of every mass (circumferential chord sum x lateral tangent, one-sided at the
+    strip edges through the masks of :func:`_fill_masks`) and its force: pressure along it, gravity
+    ``-weight`` and, with ``pretension``, the hoop pre-tension of its two chords gathered (planes
+    of ``E``). Vectorised."""
+    m = -ne
+    ocx, ocy, ocz, oil = (_off(P_CDX, ne, 0), _off(P_CDY, ne, 0), _off(P_CDZ, ne, 0),
+                          _off(P_CIL, ne, 0))
+    mcx, mcy, mcz, mil = (_off(P_CDX, ne, m), _off(P_CDY, ne, m), _off(P_CDZ, ne, m),
+                          _off(P_CIL, ne, m))
+    o = _pair_offsets(ne, 1)
+    ol = _pair_offsets(ne, -1)
+    fbm, flm = _off(P_BMASK, ne, 0), _off(P_LMASK, ne, 0)
+    enx, eny, enz = _off(P_ENX, ne, 0), _off(P_ENY, ne, 0), _off(P_ENZ, ne, 0)
+    efx, efy, efz = _off(P_EFX, ne, 0), _off(P_EFY, ne, 0), _off(P_EFZ, ne, 0)
+    t_on = tref if pretension else 0.0
+    for a in range(n):
+        u = uint64(a)
+        ax, ay, az = _get3(C, mcx, mcy, mcz, u)
+        bx, by, bz = _get3(C, ocx, ocy, ocz, u)
+        # lateral tangent x_jr - x_jl: the neighbours, or the mass itself at a strip edge (the
+        # masks select one of two terms exactly)
+        mr = FR[fbm + u]
+        ml = FR[flm + u]
+        tlx = (mr * S[o[6] + u] + (1.0 - mr) * S[o[0] + u]) - (ml * S[ol[6] + u]
+                                                              + (1.0 - ml) * S[o[0] + u])
+        tly = (mr * S[o[7] + u] + (1.0 - mr) * S[o[1] + u]) - (ml * S[ol[7] + u]
+                                                              + (1.0 - ml) * S[o[1] + u])
+        tlz = (mr * S[o[8] + u] + (1.0 - mr) * S[o[2] + u]) - (ml * S[ol[8] + u]
+                                                              + (1.0 - ml) * S[o[2] + u])
+        nx, ny, nz = _cross(ax + bx, ay + by, az + bz, tlx, tly, tlz)
+        inn = 1.0 / math.sqrt(nx * nx + ny * ny + nz * nz)
+        nx *= inn
+        ny *= inn
+        nz *= inn
+        _put3(E, enx, eny, enz, u, nx, ny, nz)
+        tb = t_on * C[oil + u]
+        ta = t_on * C[mil + u]
+        _put3(E, efx, efy, efz, u, pf * nx + (tb * bx - ta * ax), pf * ny + (tb * by - ta * ay),
+              (pf * nz - weight) + (tb * bz - ta * az))
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def explicit_forces(x, v, f, nrm, imp, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et, er,
                     include_axial, wrench):
     """Structural forces on every mass; the stiff circumferential part only with ``include_axial``.
 
@@ -282,8 +361,9 @@ def explicit_forces(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, 
     (The spring force ``k (L - L0)`` of a strip is split into the constant pre-tension
     ``T_ref = k (L_ref - L0)`` of the inflated reference state, evaluated here with the pressure it
     balances, both follower forces, and the stiff increment ``k (L - L_ref)``, integrated
-    implicitly by :func:`implicit_stiff`.) ``f`` is overwritten; ``chord`` is an ``(N, 4)``
-    work array (chord to the next mass of the strip and its inverse length). ``wrench`` (6,)
+    implicitly by :func:`implicit_stiff`.) ``f`` is overwritten; ``imp`` holds the work planes
+    (:func:`implicit_work`: the chords, normals and their forces are vectorised passes over the
+    masses on its planes). ``wrench`` (6,)
     receives the reaction on the rim of all sidewall elements and of the inflation pressure on the
     belt (the air pushes the rim as hard as the belt, the other way), force and moment about the
     rim centre ``c``
@@ -291,6 +371,7 @@ def explicit_forces(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, 
     """
     ns = LI[I_NS]
     ne = LI[I_NE]
+    n = ns * ne
     ntab = LI[I_NTAB]
     m = LF[F_MASS]
     grav = LF[F_GRAV]
@@ -302,59 +383,42 @@ def explicit_forces(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, 
     # the rim's reaction summed in scalars (stores to f could alias an array accumulator)
     w0 = w1 = w2 = w3 = w4 = w5 = 0.0
     energy = 0.0
-    # chords of every strip (k -> next mass of the same strip)
-    for i in range(ns):
-        ip = i + 1 if i + 1 < ns else 0
-        for j in range(ne):
-            k = i * ne + j
-            kp = ip * ne + j
-            dx, dy, dz = _diff(x, k, kp)
-            chord[k, 0] = dx
-            chord[k, 1] = dy
-            chord[k, 2] = dz
-            chord[k, 3] = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
-            f[k, 0] = 0.0
-            f[k, 1] = 0.0
-            f[k, 2] = -m * grav
-    kb = LF[F_KBEND]
-    cb = LF[F_CBEND]
-    cos0 = math.cos(LF[F_PHI0])
-    sin0 = math.sin(LF[F_PHI0])
-    tref = LF[F_TREF]
-    kx = LF[F_KEXT]
-    cx = LF[F_CEXT]
-    l0 = LF[F_L0]
-    for i in range(ns):
-        ip = i + 1 if i + 1 < ns else 0
-        im = i - 1 if i > 0 else ns - 1
-        for j in range(ne):
-            k = i * ne + j
-            kp = ip * ne + j
-            km = im * ne + j
-            ax = chord[km, 0]
-            ay = chord[km, 1]
-            az = chord[km, 2]
-            bx = chord[k, 0]
-            by = chord[k, 1]
-            bz = chord[k, 2]
-            # pressure along the current outward normal (circumferential x lateral tangent)
-            jr = k + 1 if j + 1 < ne else k
-            jl = k - 1 if j > 0 else k
-            tlx, tly, tlz = _diff(x, jl, jr)
-            nx, ny, nz = _cross(ax + bx, ay + by, az + bz, tlx, tly, tlz)
-            inn = 1.0 / math.sqrt(nx * nx + ny * ny + nz * nz)
-            nx *= inn
-            ny *= inn
-            nz *= inn
-            nrm[k, 0] = nx
-            nrm[k, 1] = ny
-            nrm[k, 2] = nz
-            f[k, 0] += pf * nx
-            f[k, 1] += pf * ny
-            f[k, 2] += pf * nz
-            # strip chord k -> kp: pre-tension (explicit part) or the whole spring
-            il = chord[k, 3]
-            if include_axial:
+    S, FR, C, E = imp[IMP_STATE], imp[IMP_FRAME], imp[IMP_CHORD], imp[IMP_INC]
+    _gather_planes(x, n, ne, S, P_X0)
+    _fill_masks(ns, ne, FR)
+    _ef_chords(S, C, n, ne)
+    for p in range(P_CDX, P_CIL + 1):
+        _fill_ghosts(C, p, n, 2 * ne)
+    _ef_normals(S, C, FR, E, n, ne, pf, LF[F_TREF], m * grav, not include_axial)
+    for k in range(n):
+        u = uint64(k)
+        for q in range(3):
+            nrm[k, q] = E[_off(P_ENX + q, ne, 0) + u]
+            f[k, q] = E[_off(P_EFX + q, ne, 0) + u]
+    if include_axial:
+        # the whole spring of every strip chord k -> kp and the in-plane bending (signed turning
+        # angle about the spin axis) at k; implicit otherwise
+        kb = LF[F_KBEND]
+        cb = LF[F_CBEND]
+        cos0 = math.cos(LF[F_PHI0])
+        sin0 = math.sin(LF[F_PHI0])
+        kx = LF[F_KEXT]
+        cx = LF[F_CEXT]
+        l0 = LF[F_L0]
+        for i in range(ns):
+            ip = i + 1 if i + 1 < ns else 0
+            im = i - 1 if i > 0 else ns - 1
+            for j in range(ne):
+                k = i * ne + j
+                kp = ip * ne + j
+                km = im * ne + j
+                u = uint64(k)
+                um = uint64(km)
+                ax, ay, az = _get3(C, _off(P_CDX, ne, 0), _off(P_CDY, ne, 0), _off(P_CDZ, ne, 0),
+                                   um)
+                bx, by, bz = _get3(C, _off(P_CDX, ne, 0), _off(P_CDY, ne, 0), _off(P_CDZ, ne, 0),
+                                   u)
+                il = C[_off(P_CIL, ne, 0) + u]
                 rate = il * (bx * (v[kp, 0] - v[k, 0]) + by * (v[kp, 1] - v[k, 1])
                              + bz * (v[kp, 2] - v[k, 2]))
                 L = 1.0 / il
@@ -367,15 +431,6 @@ def explicit_forces(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, 
                 f[kp, 0] -= t * bx
                 f[kp, 1] -= t * by
                 f[kp, 2] -= t * bz
-            else:
-                # the pre-tension of both chords at k, gathered (no scatter to kp)
-                tb = tref * il
-                ta = tref * chord[km, 3]
-                f[k, 0] += tb * bx - ta * ax
-                f[k, 1] += tb * by - ta * ay
-                f[k, 2] += tb * bz - ta * az
-            # in-plane bending (signed turning angle about the spin axis); implicit otherwise
-            if include_axial:
                 energy += _bend(v, f, km, k, kp, ax, ay, az, bx, by, bz, eyx, eyy, eyz, kb, cb,
                                 cos0, sin0)
     # reaction of the pressure on the rim: minus the sum of the pressure forces, at the masses
@@ -565,23 +620,30 @@ IMP_PLANE = 102400 + 8
 IMP_STATE, IMP_FRAME, IMP_CHORD, IMP_BELT, IMP_ROW, IMP_INC = range(6)
 N_IMP = 6
 P_X0, P_X1, P_X2, P_V0, P_V1, P_V2 = range(6)                          # IMP_STATE: x, v
-P_ETX, P_ETY, P_ETZ, P_ERX, P_ERY, P_ERZ, P_YLAT, P_BMASK = range(8)   # IMP_FRAME
+P_ETX, P_ETY, P_ETZ, P_ERX, P_ERY, P_ERZ, P_YLAT, P_BMASK, P_LMASK = range(9)   # IMP_FRAME
 (P_NX, P_NY, P_NZ, P_ARHS, P_PX, P_PY, P_PZ, P_GX, P_GY, P_GZ,
  P_WQ) = range(11)                                                      # IMP_CHORD
 P_FBX, P_FBY, P_FBZ = range(3)                                          # IMP_BELT
 P_BRHS, P_BD, P_BE, P_BG, P_AOFF, P_MU, P_LRR = range(7)                # IMP_ROW
 P_ZT, P_ZY, P_ZR = range(3)                                             # IMP_INC
-IMP_PLANES = (6, 8, 11, 3, 7, 3)
+# explicit_forces uses the same arrays between two implicit parts: the chords (IMP_CHORD), the
+# normals and the pressure / pre-tension / gravity force (IMP_INC) per mass
+P_CDX, P_CDY, P_CDZ, P_CIL = range(4)
+P_ENX, P_ENY, P_ENZ, P_EFX, P_EFY, P_EFZ = range(6)
+IMP_PLANES = (6, 9, 11, 3, 7, 6)
 # the cyclic tridiagonal solve's work (y, z, c', inverse pivots, u) of the (5, n_seg, n_elm) array
 N_CYCLIC_WORK = 5
 # rows of the belt factor (belt_factor): per frame direction, Thomas multipliers and inverse pivots
 N_BELT_FACTOR = 6
 
 
-def implicit_work() -> tuple:
-    """The work arrays of :func:`implicit_stiff` (a tuple of six flat arrays, allocated once per
-    tire: only the entries a layout uses are ever touched)."""
-    return tuple(np.empty(n * IMP_PLANE) for n in IMP_PLANES)
+@njit(cache=True)
+def implicit_work():
+    """The work planes of :func:`implicit_stiff` and :func:`explicit_forces` (a tuple of six flat
+    arrays, allocated once per tire: only the entries a layout uses are ever touched)."""
+    return (np.empty(IMP_PLANES[0] * IMP_PLANE), np.empty(IMP_PLANES[1] * IMP_PLANE),
+            np.empty(IMP_PLANES[2] * IMP_PLANE), np.empty(IMP_PLANES[3] * IMP_PLANE),
+            np.empty(IMP_PLANES[4] * IMP_PLANE), np.empty(IMP_PLANES[5] * IMP_PLANE))
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -669,17 +731,12 @@ def _put3(arr, o0, o1, o2, u, a0, a1, a2):
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _imp_gather(x, v, et, er, ylat, ns, ne, S, FR):
     """The state ``x, v`` into the planes of ``S`` (with ghosts) and the frames of the substep's
-    midpoint, the lateral reference and the belt-element mask per mass into ``FR``."""
+    midpoint, the lateral reference and the neighbour masks per mass into ``FR``."""
     n = ns * ne
-    o = _pair_offsets(ne, 0)
-    for k in range(n):
-        u = uint64(k)
-        for q in range(3):
-            S[o[q] + u] = x[k, q]
-            S[o[3 + q] + u] = v[k, q]
-    for p in range(6):
-        _fill_ghosts(S, p, n, 2 * ne)
-    fyl, fbm = _off(P_YLAT, ne, 0), _off(P_BMASK, ne, 0)
+    _gather_planes(x, n, ne, S, P_X0)
+    _gather_planes(v, n, ne, S, P_V0)
+    _fill_masks(ns, ne, FR)
+    fyl = _off(P_YLAT, ne, 0)
     for i in range(ns):
         for j in range(ne):
             u = uint64(i * ne + j)
@@ -687,7 +744,6 @@ def _imp_gather(x, v, et, er, ylat, ns, ne, S, FR):
                 FR[_off(P_ETX + q, ne, 0) + u] = et[i, q]
                 FR[_off(P_ERX + q, ne, 0) + u] = er[i, q]
             FR[fyl + u] = ylat[j]
-            FR[fbm + u] = 1.0 if j < ne - 1 else 0.0
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -1502,11 +1558,11 @@ def _pressure_power(nrm, v, pf, n):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _evaluate(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et, er, wrench,
+def _evaluate(x, v, f, nrm, imp, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et, er, wrench,
               tip_off, cand, tips, rows, owner, gq, state, law, lpar, gcode, gpar, terrain, h, out,
               summary, weight):
     """Explicit forces at one instant, contact included; returns the number of active tips."""
-    explicit_forces(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et, er,
+    explicit_forces(x, v, f, nrm, imp, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et, er,
                     LI[I_EXPLICIT] != 0, wrench)
     n = tip_kinematics(x, v, nrm, LI, LF, tip_off, cand, w, tips, rows, owner)
     if n > 0:
@@ -1567,7 +1623,6 @@ def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth
         c[q] = c0[q]
         for p in range(3):
             R[q, p] = R0[q, p]
-    chord = np.empty((N, 4))
     cw = np.empty((N_CYCLIC_WORK, ns, ne))
     bfac = np.empty((7, ns, ne))
     theta = LF[F_THETA]
@@ -1605,7 +1660,7 @@ def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth
         for q in range(3):
             c[q] = c0[q] + vc[q] * tau
         wlast = 0.5 / nsub if s == nsub - 1 else 1.0 / nsub
-        n = _evaluate(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et, er,
+        n = _evaluate(x, v, f, nrm, imp, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et, er,
                       wrench, tip_off, cand, tips, rows, owner, gq, state, law, lpar, gcode, gpar,
                       terrain, h, out, summary, wlast)
         for q in range(6):
@@ -1662,8 +1717,9 @@ def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def evaluate_once(x, v, f, nrm, wrench, state, cand, LI, LF, tab, cth, sth, ylat, tip_off,
                   c, R, vc, w, law_addr, lpar, gcode, gpar, terrain, summary, tips, rows, owner,
-                  out, h):
-    """Explicit + contact forces at one instant (no time advance when ``h`` = 0); fills ``f``."""
+                  out, h, imp):
+    """Explicit + contact forces at one instant (no time advance when ``h`` = 0); fills ``f``.
+    ``imp``: the work planes (:func:`implicit_work`)."""
     law = _law_from_address(law_addr)
     ns = LI[I_NS]
     et = np.empty((ns, 3))
@@ -1671,8 +1727,7 @@ def evaluate_once(x, v, f, nrm, wrench, state, cand, LI, LF, tab, cth, sth, ylat
     for q in range(N_SUMMARY):
         summary[q] = 0.0
     gq = np.empty((tips.shape[0], 4))
-    chord = np.empty((x.shape[0], 4))
-    n = _evaluate(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et, er,
+    n = _evaluate(x, v, f, nrm, imp, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et, er,
                   wrench, tip_off, cand, tips, rows, owner, gq, state, law, lpar, gcode, gpar,
                   terrain, h, out, summary, 1.0)
     contact_summary(out, n, summary)
@@ -1689,9 +1744,8 @@ def total_structural_forces(x, v, f, nrm, LI, LF, tab, cth, sth, ylat, c, R, vc,
     ns = LI[I_NS]
     et = np.empty((ns, 3))
     er = np.empty((ns, 3))
-    chord = np.empty((x.shape[0], 4))
-    return explicit_forces(x, v, f, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, vc, w, et, er,
-                           True, wrench)
+    return explicit_forces(x, v, f, nrm, implicit_work(), LI, LF, tab, cth, sth, ylat, c, R, vc,
+                           w, et, er, True, wrench)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -1710,7 +1764,7 @@ def force_jacobian(x0, state0, cand, LI, LF, tab, cth, sth, ylat, tip_off, c, R,
     f1 = np.empty((N, 3))
     f2 = np.empty((N, 3))
     nrm = np.empty((N, 3))
-    chord = np.empty((N, 4))
+    imp = implicit_work()
     gq = np.empty((tips.shape[0], 4))
     wr = np.empty(6)
     summary = np.zeros(N_SUMMARY)
@@ -1726,12 +1780,12 @@ def force_jacobian(x0, state0, cand, LI, LF, tab, cth, sth, ylat, tip_off, c, R,
             base = arr[k, d]
             arr[k, d] = base + eps
             st[:, :] = state0
-            _evaluate(x, v, f1, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, z, z, et, er, wr,
+            _evaluate(x, v, f1, nrm, imp, LI, LF, tab, cth, sth, ylat, c, R, z, z, et, er, wr,
                       tip_off, cand, tips, rows, owner, gq, st, law, lpar, gcode, gpar, terrain,
                       0.0, out, summary, 0.0)
             arr[k, d] = base - eps
             st[:, :] = state0
-            _evaluate(x, v, f2, nrm, chord, LI, LF, tab, cth, sth, ylat, c, R, z, z, et, er, wr,
+            _evaluate(x, v, f2, nrm, imp, LI, LF, tab, cth, sth, ylat, c, R, z, z, et, er, wr,
                       tip_off, cand, tips, rows, owner, gq, st, law, lpar, gcode, gpar, terrain,
                       0.0, out, summary, 0.0)
             arr[k, d] = base
