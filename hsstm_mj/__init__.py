@@ -21,3 +21,49 @@ _os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 _os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 __version__ = "0.1.0"
+
+
+def numba_cache_dir(root, environ) -> str:
+    """Numba's cache directory for this version of the package's sources (``root``: the package
+    directory; ``environ``: the environment, for ``NUMBA_CACHE_DIR``, ``XDG_CACHE_HOME``).
+
+    Numba checks a cached kernel against the file that defines it, not against the files of the
+    kernels it calls: after an edit or an upgrade of ``structure_numba.py``, the compiled rig loop
+    of ``hsstm_rig_numba.py`` would keep the old structure code (seen here as fast and Python paths
+    no longer equal bit for bit). So the cache lives in a directory named by a hash of every source
+    file of the package, under ``NUMBA_CACHE_DIR`` if it is set, else next to the sources (or in
+    the user's cache directory when they are read-only); the directories of other versions there
+    are removed.
+    """
+    import hashlib
+    import shutil
+    from pathlib import Path
+
+    root = Path(root)
+    digest = hashlib.sha1()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(str(path.relative_to(root)).encode())
+        digest.update(path.read_bytes())
+    name = f"numba-{digest.hexdigest()[:16]}"
+    given = environ.get("NUMBA_CACHE_DIR")
+    if given and Path(given).name == name:      # inherited from a parent process of this version
+        return given
+    if given:
+        base = Path(given)
+    elif _os.access(root, _os.W_OK):
+        base = root / "__pycache__" / "numba"
+    else:                                          # an installed, read-only package
+        base = Path(environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "hsstm_mj"
+    if not given and base.is_dir():
+        for old in base.glob("numba-*"):
+            if old.name != name:
+                shutil.rmtree(old, ignore_errors=True)
+    return str(base / name)
+
+
+_os.environ["NUMBA_CACHE_DIR"] = numba_cache_dir(_os.path.dirname(_os.path.abspath(__file__)),
+                                                 _os.environ)
+if "numba" in __import__("sys").modules:   # numba read its configuration already
+    from numba.core import config as _numba_config
+
+    _numba_config.CACHE_DIR = _os.environ["NUMBA_CACHE_DIR"]

@@ -500,8 +500,9 @@ def rigid_wheel_step(arr, soil, centre, axis, xaxis, vel, omega, radius, width, 
     divisions. The pressures are those of :func:`hsstm_mj.soil.laws_numba.normal_pressure` bit for
     bit. The shear bins, the shear law and the wrench follow in :func:`_shear_and_wrench`
     (fast-math, vectorised passes over contiguous rows; round-off level against IEEE).
-    :func:`hsstm_mj.rigs.single_wheel_numba.rig_steps` compiles this kernel into its own cache:
-    after editing it, delete the numba cache files (the cache does not track callees).
+    :func:`hsstm_mj.rigs.single_wheel_numba.rig_steps` compiles this kernel into its own cache
+    entry; numba does not track callees, so the package keeps its cache in a directory named by
+    its sources (:func:`hsstm_mj.numba_cache_dir`).
     """
     for k in range(N_OUT):
         out[k] = 0.0
