@@ -281,7 +281,7 @@ def force_kernel_speedup() -> dict:
     w = np.array([0.0, 25.0, 0.0])
     f = np.zeros_like(x)
     nrm = np.zeros_like(x)
-    ch = sk.implicit_work()
+    ch = sk.work_planes(lay.LI, lay.ylat)
     et = np.zeros((lay.n_seg, 3))
     er = np.zeros((lay.n_seg, 3))
     wr = np.zeros(6)

@@ -72,7 +72,7 @@ class HsstmTire(TireModel):
         self._owner = np.zeros(nt, dtype=np.int64)
         self._out = np.zeros((nt, sk.N_OUTCOL))
         self._gq = np.zeros((nt, 4))
-        self._imp = sk.implicit_work()
+        self._imp = sk.work_planes(self.layout.LI, self.layout.ylat)
         self._flat_of = (None, None)   # (terrain, its plane or None): see _ground
         self.n_active_tips = 0
         self.effective_radius_m = self.params.unloaded_radius

@@ -280,18 +280,6 @@ def _gather_planes(src, n, ne, S, p0):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _fill_masks(ns, ne, FR):
-    """The masks of the lateral neighbours of every mass (``j < n_elm - 1``: also the belt
-    element ``k -> k + 1`` exists; ``j > 0``) into ``FR``."""
-    fbm, flm = _off(P_BMASK, ne, 0), _off(P_LMASK, ne, 0)
-    for i in range(ns):
-        for j in range(ne):
-            u = uint64(i * ne + j)
-            FR[fbm + u] = 1.0 if j < ne - 1 else 0.0
-            FR[flm + u] = 1.0 if j > 0 else 0.0
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _ef_chords(S, C, n, ne):
     """Chord of every strip to the next mass ``k + n_elm`` and its inverse length (planes
     ``P_CDX .. P_CIL`` of ``C``). Vectorised."""
@@ -308,7 +296,7 @@ def _ef_chords(S, C, n, ne):
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _ef_normals(S, C, FR, E, n, ne, pf, tref, weight, pretension):
     """Outward normal of every mass (circumferential chord sum x lateral tangent, one-sided at the
-    strip edges through the masks of :func:`_fill_masks`) and its force: pressure along it, gravity
+    strip edges through the masks of :func:`work_planes`) and its force: pressure along it, gravity
     ``-weight`` and, with ``pretension``, the hoop pre-tension of its two chords gathered (planes
     of ``E``). Vectorised."""
     m = -ne
@@ -362,7 +350,7 @@ def explicit_forces(x, v, f, nrm, imp, LI, LF, tab, cth, sth, ylat, c, R, vc, w,
     ``T_ref = k (L_ref - L0)`` of the inflated reference state, evaluated here with the pressure it
     balances, both follower forces, and the stiff increment ``k (L - L_ref)``, integrated
     implicitly by :func:`implicit_stiff`.) ``f`` is overwritten; ``imp`` holds the work planes
-    (:func:`implicit_work`: the chords, normals and their forces are vectorised passes over the
+    (:func:`work_planes`: the chords, normals and their forces are vectorised passes over the
     masses on its planes). ``wrench`` (6,)
     receives the reaction on the rim of all sidewall elements and of the inflation pressure on the
     belt (the air pushes the rim as hard as the belt, the other way), force and moment about the
@@ -385,7 +373,6 @@ def explicit_forces(x, v, f, nrm, imp, LI, LF, tab, cth, sth, ylat, c, R, vc, w,
     energy = 0.0
     S, FR, C, E = imp[IMP_STATE], imp[IMP_FRAME], imp[IMP_CHORD], imp[IMP_INC]
     _gather_planes(x, n, ne, S, P_X0)
-    _fill_masks(ns, ne, FR)
     _ef_chords(S, C, n, ne)
     for p in range(P_CDX, P_CIL + 1):
         _fill_ghosts(C, p, n, 2 * ne)
@@ -405,6 +392,8 @@ def explicit_forces(x, v, f, nrm, imp, LI, LF, tab, cth, sth, ylat, c, R, vc, w,
         kx = LF[F_KEXT]
         cx = LF[F_CEXT]
         l0 = LF[F_L0]
+        ocx, ocy, ocz, oil = (_off(P_CDX, ne, 0), _off(P_CDY, ne, 0), _off(P_CDZ, ne, 0),
+                              _off(P_CIL, ne, 0))
         for i in range(ns):
             ip = i + 1 if i + 1 < ns else 0
             im = i - 1 if i > 0 else ns - 1
@@ -412,13 +401,9 @@ def explicit_forces(x, v, f, nrm, imp, LI, LF, tab, cth, sth, ylat, c, R, vc, w,
                 k = i * ne + j
                 kp = ip * ne + j
                 km = im * ne + j
-                u = uint64(k)
-                um = uint64(km)
-                ax, ay, az = _get3(C, _off(P_CDX, ne, 0), _off(P_CDY, ne, 0), _off(P_CDZ, ne, 0),
-                                   um)
-                bx, by, bz = _get3(C, _off(P_CDX, ne, 0), _off(P_CDY, ne, 0), _off(P_CDZ, ne, 0),
-                                   u)
-                il = C[_off(P_CIL, ne, 0) + u]
+                ax, ay, az = _get3(C, ocx, ocy, ocz, uint64(km))
+                bx, by, bz = _get3(C, ocx, ocy, ocz, uint64(k))
+                il = C[oil + uint64(k)]
                 rate = il * (bx * (v[kp, 0] - v[k, 0]) + by * (v[kp, 1] - v[k, 1])
                              + bz * (v[kp, 2] - v[k, 2]))
                 L = 1.0 / il
@@ -606,19 +591,18 @@ def _plane3(W, p, i, j):
     return W[p, i, j], W[p + 1, i, j], W[p + 2, i, j]
 
 
-# work planes of implicit_stiff. Each pass reads arrays it does not write, and each array holds
-# its planes at the compile-time stride IMP_PLANE: LLVM then knows the distance between the planes
-# and vectorises the passes over the masses (a runtime stride, or a pass writing the array it
-# reads, leaves them scalar; docs/performance.md). A plane holds, from its start, ``g = 2 n_elm``
-# ghost entries, the ``N`` masses in order ``k = i n_elm + j``, and ``g`` ghosts: the ghosts repeat
-# the masses of the other end of the ring, so the neighbours one and two segments away are
-# ``k -+ n_elm``, ``k -+ 2 n_elm`` without wrap-around tests.
+# work planes of implicit_stiff and explicit_forces. Each pass reads arrays it does not write,
+# and each array holds its planes at the compile-time stride IMP_PLANE: LLVM then knows the
+# distance between the planes and vectorises the passes over the masses (a runtime stride, or a
+# pass writing the array it reads, leaves them scalar; docs/performance.md). A plane holds, from
+# its start, ``g = 2 n_elm`` ghost entries, the ``N`` masses in order ``k = i n_elm + j``, and
+# ``g`` ghosts: the ghosts repeat the masses of the other end of the ring, so the neighbours one
+# and two segments away are ``k -+ n_elm``, ``k -+ 2 n_elm`` without wrap-around tests.
 #: plane stride [entries]; a multiple of 4 kB plus one cache line, so that the planes do not
 #: share L1 sets; bounds the masses: ``N + 4 n_elm <= IMP_PLANE`` (n_seg <= 2000, n_elm <= 51)
 IMP_PLANE = 102400 + 8
-# the six arrays (rows of the tuple ``imp`` of :func:`implicit_work`) and their planes
+# the six arrays (rows of the tuple ``imp`` of :func:`work_planes`) and their planes
 IMP_STATE, IMP_FRAME, IMP_CHORD, IMP_BELT, IMP_ROW, IMP_INC = range(6)
-N_IMP = 6
 P_X0, P_X1, P_X2, P_V0, P_V1, P_V2 = range(6)                          # IMP_STATE: x, v
 P_ETX, P_ETY, P_ETZ, P_ERX, P_ERY, P_ERZ, P_YLAT, P_BMASK, P_LMASK = range(9)   # IMP_FRAME
 (P_NX, P_NY, P_NZ, P_ARHS, P_PX, P_PY, P_PZ, P_GX, P_GY, P_GZ,
@@ -638,12 +622,26 @@ N_BELT_FACTOR = 6
 
 
 @njit(cache=True)
-def implicit_work():
-    """The work planes of :func:`implicit_stiff` and :func:`explicit_forces` (a tuple of six flat
-    arrays, allocated once per tire: only the entries a layout uses are ever touched)."""
-    return (np.empty(IMP_PLANES[0] * IMP_PLANE), np.empty(IMP_PLANES[1] * IMP_PLANE),
-            np.empty(IMP_PLANES[2] * IMP_PLANE), np.empty(IMP_PLANES[3] * IMP_PLANE),
-            np.empty(IMP_PLANES[4] * IMP_PLANE), np.empty(IMP_PLANES[5] * IMP_PLANE))
+def work_planes(LI, ylat):
+    """The work planes of :func:`implicit_stiff` and :func:`explicit_forces` for the layout of
+    ``LI`` (a tuple of six flat arrays, allocated once per tire: only the entries the layout uses
+    are ever touched), with the planes that depend on the layout alone filled in: the lateral
+    reference ``ylat`` and the masks of the lateral neighbours of every mass (``j < n_elm - 1``:
+    also the belt element ``k -> k + 1`` exists; ``j > 0``)."""
+    ns = LI[I_NS]
+    ne = LI[I_NE]
+    planes = (np.empty(IMP_PLANES[0] * IMP_PLANE), np.empty(IMP_PLANES[1] * IMP_PLANE),
+              np.empty(IMP_PLANES[2] * IMP_PLANE), np.empty(IMP_PLANES[3] * IMP_PLANE),
+              np.empty(IMP_PLANES[4] * IMP_PLANE), np.empty(IMP_PLANES[5] * IMP_PLANE))
+    FR = planes[IMP_FRAME]
+    fyl, fbm, flm = _off(P_YLAT, ne, 0), _off(P_BMASK, ne, 0), _off(P_LMASK, ne, 0)
+    for i in range(ns):
+        for j in range(ne):
+            u = uint64(i * ne + j)
+            FR[fyl + u] = ylat[j]
+            FR[fbm + u] = 1.0 if j < ne - 1 else 0.0
+            FR[flm + u] = 1.0 if j > 0 else 0.0
+    return planes
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -696,7 +694,7 @@ def _off(p, ne, shift):
 @njit(cache=True, error_model="numpy", inline="always")
 def _pair_offsets(ne, shift):
     """Offsets of ``x, v`` (planes ``P_X0 .. P_V2`` of the state array) of mass 0 and of mass
-    ``shift``: 12 unsigned indices for :func:`_predicted_chord`."""
+    ``shift``: 12 unsigned indices (as :func:`_predicted_chord` reads them)."""
     return (_off(P_X0, ne, 0), _off(P_X1, ne, 0), _off(P_X2, ne, 0),
             _off(P_V0, ne, 0), _off(P_V1, ne, 0), _off(P_V2, ne, 0),
             _off(P_X0, ne, shift), _off(P_X1, ne, shift), _off(P_X2, ne, shift),
@@ -729,21 +727,18 @@ def _put3(arr, o0, o1, o2, u, a0, a1, a2):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _imp_gather(x, v, et, er, ylat, ns, ne, S, FR):
+def _imp_gather(x, v, et, er, ns, ne, S, FR):
     """The state ``x, v`` into the planes of ``S`` (with ghosts) and the frames of the substep's
-    midpoint, the lateral reference and the neighbour masks per mass into ``FR``."""
+    midpoint per mass into ``FR``."""
     n = ns * ne
     _gather_planes(x, n, ne, S, P_X0)
     _gather_planes(v, n, ne, S, P_V0)
-    _fill_masks(ns, ne, FR)
-    fyl = _off(P_YLAT, ne, 0)
     for i in range(ns):
         for j in range(ne):
             u = uint64(i * ne + j)
             for q in range(3):
                 FR[_off(P_ETX + q, ne, 0) + u] = et[i, q]
                 FR[_off(P_ERX + q, ne, 0) + u] = er[i, q]
-            FR[fyl + u] = ylat[j]
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -1001,7 +996,7 @@ def implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, 
     the same cyclic tridiagonal matrix), and ``P_b`` block diagonal: per segment and frame
     direction the tridiagonal chain of :func:`belt_factor` (``beltfac``).
 
-    ``x, v`` are advanced in place; ``imp`` holds the work planes (:func:`implicit_work`; each
+    ``x, v`` are advanced in place; ``imp`` holds the work planes (:func:`work_planes`; each
     element-wise pass is a vectorised loop over the masses reading other arrays than the one it
     writes), ``cw`` is an ``(N_CYCLIC_WORK, n_seg, n_elm)`` work array, ``Rm`` (3, 3), ``et``,
     ``er`` (n_seg, 3) receive the rim pose and segment frames at the substep's midpoint.
@@ -1039,7 +1034,7 @@ def implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, 
     rotate_rim(R, w, th_h, Rm)
     segment_frames(Rm, cth, sth, et, er)
     eyx, eyy, eyz = Rm[0, 1], Rm[1, 1], Rm[2, 1]
-    _imp_gather(x, v, et, er, ylat, ns, ne, S, FR)
+    _imp_gather(x, v, et, er, ns, ne, S, FR)
     # ---- chords k -> k + n_elm of every strip at the midpoint predictor
     _imp_chords(S, FR, C, n, ne, h, th_h, kx, lref, a_kh, a_inv_d, ux, uy, uz, latb, kl, g_u,
                 c, vc, w)
@@ -1585,7 +1580,7 @@ def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth
     The rim moves with constant twist ``(vc, w)`` from pose ``(c0, R0)`` (linear interpolation of
     the pose over the step). ``latfac`` is the lateral-bending factor for the substep ``dt / nsub``
     (:func:`hsstm_mj.tire.structure.lateral_factor`), ``imp`` the work planes of the implicit part
-    (:func:`implicit_work`, kept by the tire). ``f`` holds the explicit forces at the
+    (:func:`work_planes`, kept by the tire). ``f`` holds the explicit forces at the
     current state on entry (FSAL) and on exit; ``wrench0`` (9,) the matching reaction on the rim
     (force, moment) and the total contact force. The candidate masses of the step are selected
     first (:func:`select_candidates`, ``gq`` an ``(n_tips, 4)`` work array). ``summary`` receives
@@ -1719,7 +1714,7 @@ def evaluate_once(x, v, f, nrm, wrench, state, cand, LI, LF, tab, cth, sth, ylat
                   c, R, vc, w, law_addr, lpar, gcode, gpar, terrain, summary, tips, rows, owner,
                   out, h, imp):
     """Explicit + contact forces at one instant (no time advance when ``h`` = 0); fills ``f``.
-    ``imp``: the work planes (:func:`implicit_work`)."""
+    ``imp``: the work planes (:func:`work_planes`)."""
     law = _law_from_address(law_addr)
     ns = LI[I_NS]
     et = np.empty((ns, 3))
@@ -1744,8 +1739,8 @@ def total_structural_forces(x, v, f, nrm, LI, LF, tab, cth, sth, ylat, c, R, vc,
     ns = LI[I_NS]
     et = np.empty((ns, 3))
     er = np.empty((ns, 3))
-    return explicit_forces(x, v, f, nrm, implicit_work(), LI, LF, tab, cth, sth, ylat, c, R, vc,
-                           w, et, er, True, wrench)
+    return explicit_forces(x, v, f, nrm, work_planes(LI, ylat), LI, LF, tab, cth, sth, ylat, c,
+                           R, vc, w, et, er, True, wrench)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -1764,7 +1759,7 @@ def force_jacobian(x0, state0, cand, LI, LF, tab, cth, sth, ylat, tip_off, c, R,
     f1 = np.empty((N, 3))
     f2 = np.empty((N, 3))
     nrm = np.empty((N, 3))
-    imp = implicit_work()
+    imp = work_planes(LI, ylat)
     gq = np.empty((tips.shape[0], 4))
     wr = np.empty(6)
     summary = np.zeros(N_SUMMARY)

@@ -287,7 +287,7 @@ def test_implicit_part_does_not_see_the_seam_of_the_ring(ltx):
         sk.implicit_stiff(x, v, h, lay.LF[sk.F_THETA], lay.LI, lay.LF, cth, sth, lay.ylat,
                           np.array(w.position), np.array(w.rotation), np.array(w.velocity),
                           np.array(w.angular_velocity), st.lateral_factor(lay, h),
-                          np.empty((7, ns, ne)), beltfac, sk.implicit_work(),
+                          np.empty((7, ns, ne)), beltfac, sk.work_planes(lay.LI, lay.ylat),
                           np.empty((sk.N_CYCLIC_WORK, ns, ne)), np.empty((3, 3)),
                           np.empty((ns, 3)), np.empty((ns, 3)))
         return x, v
@@ -304,14 +304,19 @@ def test_implicit_part_does_not_see_the_seam_of_the_ring(ltx):
     assert np.abs(roll(xr, -7) - x1).max() < 1e-12
 
 
-def test_implicit_work_planes_hold_the_largest_layout():
+def test_work_planes_hold_the_largest_layout():
     """Reference: the loader's ranges (hsstm_mj.tire.params.INTEGERS). A plane of the implicit
     part's work arrays holds the masses and 2 n_elm ghosts on either side at a compile-time
     stride, so the largest layout a tire file may ask for must fit it."""
     from hsstm_mj.tire.params import INTEGERS
     n_seg, n_elm = INTEGERS["n_seg"][2], INTEGERS["n_elm"][2]
     assert n_seg * n_elm + 4 * n_elm <= sk.IMP_PLANE
-    assert [a.size for a in sk.implicit_work()] == [n * sk.IMP_PLANE for n in sk.IMP_PLANES]
+    LI = np.zeros(6, dtype=np.int64)
+    LI[sk.I_NS], LI[sk.I_NE] = 12, 3
+    planes = sk.work_planes(LI, np.array([-0.1, 0.0, 0.1]))
+    assert [a.size for a in planes] == [n * sk.IMP_PLANE for n in sk.IMP_PLANES]
+    masks = planes[sk.IMP_FRAME].reshape(-1, sk.IMP_PLANE)[[sk.P_BMASK, sk.P_LMASK], 6:42]
+    assert masks.tolist() == [[1.0, 1.0, 0.0] * 12, [0.0, 1.0, 1.0] * 12]
 
 
 def test_implicit_contact_damping_solves_the_trapezoidal_kick():

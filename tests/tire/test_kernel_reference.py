@@ -28,7 +28,7 @@ def test_numba_equals_numpy(ltx, include_axial, with_table):
     f = np.zeros_like(x)
     nrm = np.zeros_like(x)
     wr = np.zeros(6)
-    e = sk.explicit_forces(x, v, f, nrm, sk.implicit_work(), lay.LI, lay.LF, lay.tab,
+    e = sk.explicit_forces(x, v, f, nrm, sk.work_planes(lay.LI, lay.ylat), lay.LI, lay.LF, lay.tab,
                            lay.cth, lay.sth, lay.ylat, c, R, vc, w, np.zeros((lay.n_seg, 3)),
                            np.zeros((lay.n_seg, 3)), include_axial, wr)
     fr, wrr, nr, er = sr.forces(lay, x, v, c, R, vc, w, include_axial=include_axial)
