@@ -13,6 +13,7 @@ Sub-packages, one physics concern each:
 - :mod:`hsstm_mj.bench`     benchmark harness (``hsstm bench``)
 """
 import os as _os
+import sys as _sys
 
 # Deliberate threading: the kernels are single threaded; parallelism comes from worker processes.
 _os.environ.setdefault("NUMBA_NUM_THREADS", "1")
@@ -63,7 +64,7 @@ def numba_cache_dir(root, environ) -> str:
 
 _os.environ["NUMBA_CACHE_DIR"] = numba_cache_dir(_os.path.dirname(_os.path.abspath(__file__)),
                                                  _os.environ)
-if "numba" in __import__("sys").modules:   # numba read its configuration already
+if "numba" in _sys.modules:   # numba read its configuration already
     from numba.core import config as _numba_config
 
     _numba_config.CACHE_DIR = _os.environ["NUMBA_CACHE_DIR"]
