@@ -69,13 +69,13 @@ def _rolling_rig(params, load=LOAD, law=None):
 
 
 @njit
-def _loop_stiff(n, x, v, x0, v0, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, bfac,
-                beltfac, imp, cw, Rm, et, er):
+def _loop_stiff(n, x, v, x0, v0, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, beltfac,
+                imp, Rm, et, er):
     for _ in range(n):
         x[:] = x0
         v[:] = v0
-        sk.implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, bfac,
-                          beltfac, imp, cw, Rm, et, er)
+        sk.implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, beltfac,
+                          imp, Rm, et, er)
 
 
 @njit
@@ -129,8 +129,6 @@ def kernel_times(tire, rig, repeats: int = 9, number: int = 100) -> dict:
     x0, v0 = tire.x.copy(), tire.v.copy()
     x, v = x0.copy(), v0.copy()
     ns, ne, n = lay.n_seg, lay.n_elm, lay.n_mass
-    cw = np.empty((sk.N_CYCLIC_WORK, ns, ne))
-    bfac = np.empty((7, ns, ne))
     latfac = lateral_factor(lay, h)
 
     def timed(func, *args):
@@ -144,8 +142,8 @@ def kernel_times(tire, rig, repeats: int = 9, number: int = 100) -> dict:
         sk.belt_factor(lay.LF, ne, h, lay.LF[sk.F_THETA], beltfac)
         t["implicit_stiff"] = max(timed(_loop_stiff, x, v, x0, v0, h, lay.LF[sk.F_THETA], lay.LI,
                                         lay.LF, lay.cth, lay.sth, lay.ylat, c, R, vc, om, latfac,
-                                        bfac, beltfac, tire._imp, cw, np.empty((3, 3)),
-                                        np.empty((ns, 3)), np.empty((ns, 3)))
+                                        beltfac, tire._imp, np.empty((3, 3)), np.empty((ns, 3)),
+                                        np.empty((ns, 3)))
                                   - restore, 0.0)
     x[:] = x0
     v[:] = v0

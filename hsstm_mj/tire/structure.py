@@ -377,15 +377,16 @@ def lateral_factor(layout: TireLayout, h: float) -> np.ndarray:
     ``S = Q^T Q`` with ``Q`` the circulant second difference of a strip (stencil 1 -4 6 -4 1),
     ``beta = theta^2 h^2 K_l + theta h C_l``: a constant cyclic pentadiagonal matrix, the same for
     every strip, factorised by :func:`hsstm_mj.tire.structure_numba.penta_factor_solve` once per strip
-    column (shape ``(7, n_seg, n_elm)``, as the solver takes it).
+    (row planes, :func:`hsstm_mj.tire.structure_numba.row_planes`, as
+    :func:`hsstm_mj.tire.structure_numba.strip_solves` takes them).
     """
     LF = layout.LF
     ns, ne = layout.n_seg, layout.n_elm
     th = LF[sk.F_THETA]
     beta = th * th * h * h * LF[sk.F_KLAT] + th * h * LF[sk.F_CLAT]
-    d = np.full((ns, ne), layout.mass + 6.0 * beta)
-    e = np.full((ns, ne), -4.0 * beta)
-    g = np.full((ns, ne), beta)
-    F = np.zeros((7, ns, ne))
-    sk.penta_factor_solve(d, e, g, F, np.zeros((ns, ne)))
-    return F
+    W = sk.row_planes()
+    for plane, value in ((sk.P_BD, layout.mass + 6.0 * beta), (sk.P_BE, -4.0 * beta),
+                         (sk.P_BG, beta)):
+        sk._plane_view(W, plane, ns, ne)[:] = value
+    sk.penta_factor_solve(W, ns, ne)
+    return W

@@ -608,15 +608,14 @@ P_ETX, P_ETY, P_ETZ, P_ERX, P_ERY, P_ERZ, P_YLAT, P_BMASK, P_LMASK = range(9)   
 (P_NX, P_NY, P_NZ, P_ARHS, P_PX, P_PY, P_PZ, P_GX, P_GY, P_GZ,
  P_WQ) = range(11)                                                      # IMP_CHORD
 P_FBX, P_FBY, P_FBZ = range(3)                                          # IMP_BELT
-P_BRHS, P_BD, P_BE, P_BG, P_AOFF, P_MU, P_LRR = range(7)                # IMP_ROW
+(P_BRHS, P_BD, P_BE, P_BG, P_AOFF, P_MU, P_LRR, P_FL1, P_FL2, P_FDD, P_FZ1, P_FZ2, P_FSB, P_CZ,
+ P_CCP, P_CUP) = range(16)                                              # IMP_ROW
 P_ZT, P_ZY, P_ZR = range(3)                                             # IMP_INC
 # explicit_forces uses the same arrays between two implicit parts: the chords (IMP_CHORD), the
 # normals and the pressure / pre-tension / gravity force (IMP_INC) per mass
 P_CDX, P_CDY, P_CDZ, P_CIL = range(4)
 P_ENX, P_ENY, P_ENZ, P_EFX, P_EFY, P_EFZ = range(6)
-IMP_PLANES = (6, 9, 11, 3, 7, 6)
-# the cyclic tridiagonal solve's work (y, z, c', inverse pivots, u) of the (5, n_seg, n_elm) array
-N_CYCLIC_WORK = 5
+IMP_PLANES = (6, 9, 11, 3, 16, 6)
 # rows of the belt factor (belt_factor): per frame direction, Thomas multipliers and inverse pivots
 N_BELT_FACTOR = 6
 
@@ -642,6 +641,13 @@ def work_planes(LI, ylat):
             FR[fbm + u] = 1.0 if j < ne - 1 else 0.0
             FR[flm + u] = 1.0 if j > 0 else 0.0
     return planes
+
+
+@njit(cache=True)
+def row_planes():
+    """A zeroed array in the layout of the row planes (``imp[IMP_ROW]``): the banded solves'
+    bands, right-hand sides and factors (:func:`penta_factor_solve`, :func:`strip_solves`)."""
+    return np.zeros(IMP_PLANES[IMP_ROW] * IMP_PLANE)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -946,26 +952,27 @@ def _imp_update(E, FR, x, v, n, ne, h, theta, eyx, eyy, eyz):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, bfac, beltfac,
-                   imp, cw, Rm, et, er):
+def implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, beltfac, imp,
+                   Rm, et, er):
     """Stiff sub-flow of one substep: lateral bending, in-plane bending, circumferential springs,
     belt elements and the drift, each linearised implicitly (theta-method).
 
     All three families live on the circumferential strips (masses ``j`` of every segment), so the
-    strips are independent; they are processed together, strip index innermost, so that the
-    serial recurrences of the banded solves of the ``n_elm`` strips overlap. Per strip:
+    strips are independent; their banded systems are solved by :func:`strip_solves`, two strips
+    at a time so that the serial recurrences overlap. Per strip:
 
     - lateral bending (explicit form :func:`lateral_bending_forces`): linear with the constant
       circulant operator ``S = Q^T Q``, so ``(m I + (theta^2 h^2 K_l + theta h C_l) S) dv
       = -h S [K_l w + (theta h K_l + C_l) u]`` with the cyclic pentadiagonal matrix factorised once
-      per substep size (``latfac``, from :func:`hsstm_mj.tire.structure.lateral_factor`);
+      per substep size (``latfac``, row planes from
+      :func:`hsstm_mj.tire.structure.lateral_factor`);
       increments along the rim's ``e_y``;
     - in-plane bending: each strip node carries a rank-one element (signed turning angle ``phi``
       about the spin axis, gradient ``(g_{i-1}, -(g_{i-1} + g_i), g_i)`` on its three nodes with
       ``g_e = (u x c'_e) / |c'_e|^2`` of the projected chord ``c'_e``, see :func:`_bend`); the
       element impulses solve ``(D^-1 + G M^-1 G^T) lam = h D^-1 g``, ``D = k theta^2 h^2 + c theta
       h``, ``g = k (phi_p - phi0) + (k (theta - 1/2) h + c) dphi/dt``, cyclic pentadiagonal
-      (:func:`penta_factor_solve`, factor in ``bfac``); exact angles and gradients
+      (factorised as solved, as :func:`penta_factor_solve`); exact angles and gradients
       at the midpoint predictor ``x_p = x0 + h v0 / 2``, no small-angle assumption;
     - circumferential springs + drift: with ``v_th = v0 + theta dv`` the springs act at ``x0 +
       theta h v_th = x_p + (theta - 1/2) h v0 + theta^2 h dv``, linearised about the midpoint
@@ -976,9 +983,9 @@ def implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, 
       extensional frequencies, which removes the resonances of the split scheme
       (docs/tire_structure.md, "Integration"). ``dv = -M^-1 B^T lam`` with ``B`` the
       elongation-rate operator; the impulses solve the cyclic tridiagonal ``(D^-1 + B M^-1 B^T)
-      lam = h D^-1 g`` (:func:`cyclic_solve`), ``g = k (L_p - L_ref) + (k (theta - 1/2) h + c)
-      B_p v0``. The
-      bending and lateral increments, computed from the same start state, are added to the update
+      lam = h D^-1 g`` (Sherman-Morrison, two right-hand sides), ``g = k (L_p - L_ref) + (k
+      (theta - 1/2) h + c) B_p v0``. The bending and lateral increments, computed from the same
+      start state, are added to the update
       (their directions are nearly orthogonal to the strips').
 
     The belt elements (SPEC (97)-(100), linear Kelvin-Voigt in the segment frames) couple the
@@ -998,8 +1005,8 @@ def implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, 
 
     ``x, v`` are advanced in place; ``imp`` holds the work planes (:func:`work_planes`; each
     element-wise pass is a vectorised loop over the masses reading other arrays than the one it
-    writes), ``cw`` is an ``(N_CYCLIC_WORK, n_seg, n_elm)`` work array, ``Rm`` (3, 3), ``et``,
-    ``er`` (n_seg, 3) receive the rim pose and segment frames at the substep's midpoint.
+    writes; the banded solves' factors go to the row planes too), ``Rm`` (3, 3), ``et``, ``er``
+    (n_seg, 3) receive the rim pose and segment frames at the substep's midpoint.
     """
     ns = LI[I_NS]
     ne = LI[I_NE]
@@ -1051,12 +1058,7 @@ def implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, 
     # ---- per node: bending element, condensed matrix rows, lateral rhs, Woodbury rhs
     _imp_rows(S, C, B, RW, n, ne, h, im, kb, b_kh, b_inv_d, cos0, sin0, ux, uy, uz, latb)
     # ---- banded solves, all strips at once
-    penta_factor_solve(_plane_view(RW, P_BD, ns, ne), _plane_view(RW, P_BE, ns, ne),
-                       _plane_view(RW, P_BG, ns, ne), bfac, _plane_view(RW, P_BRHS, ns, ne))
-    if latb:
-        penta_solve(latfac, _plane_view(RW, P_LRR, ns, ne))
-    cyclic_solve(a_diag, _plane_view(RW, P_AOFF, ns, ne), _plane_view(C, P_ARHS, ns, ne),
-                 _plane_view(RW, P_MU, ns, ne), cw[0], cw[1], cw[2], cw[3], cw[4])
+    strip_solves(RW, C, latfac, a_diag, ns, ne)
     _fill_ghosts(C, P_ARHS, n, g)
     _fill_ghosts(RW, P_BRHS, n, g)
     _fill_ghosts(RW, P_MU, n, g)
@@ -1080,208 +1082,442 @@ def implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, 
     _imp_update(E, FR, x, v, n, ne, h, theta, eyx, eyy, eyz)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _band_solve(F, r, m):
-    """Solve the open pentadiagonal blocks (factors of :func:`penta_factor_solve` in ``F``) for the
-    columns of ``r`` in place."""
-    l1 = F[0]
-    l2 = F[1]
-    dd = F[2]
-    nb = r.shape[1]
-    for s in range(nb):
-        r[1, s] -= l1[1, s] * r[0, s]
-    for i in range(2, m):
-        for s in range(nb):
-            r[i, s] -= l1[i, s] * r[i - 1, s] + l2[i, s] * r[i - 2, s]
-    for i in range(m):
-        for s in range(nb):
-            r[i, s] *= dd[i, s]
-    for s in range(nb):
-        r[m - 2, s] -= l1[m - 1, s] * r[m - 1, s]
-    for i in range(m - 3, -1, -1):
-        for s in range(nb):
-            r[i, s] -= l1[i + 1, s] * r[i + 1, s] + l2[i + 2, s] * r[i + 2, s]
+# ---- banded solves of the implicit part, on the row planes (IMP_ROW)
+#
+# Every strip carries three banded systems per substep: the in-plane bending impulses (cyclic
+# pentadiagonal, a new matrix every substep, factorised as it is solved), the lateral bending
+# (the same structure, a constant matrix factorised once per substep size by
+# penta_factor_solve) and the circumferential springs' impulses (cyclic tridiagonal, constant
+# diagonal, two right-hand sides). The eliminations are serial recurrences along the rows; one
+# step costs about 20 cycles of latency (a division, two fused multiply-adds) and, carried
+# through memory with all strips in an inner loop, a store-to-load round trip and the addressing
+# of a dozen 2-D arrays on top (7 us of the LTX's 26 us substep). strip_solves sweeps the rows
+# once forward and once backward for all three systems of two strips at a time, the carried
+# values in local variables (registers), every entry addressed in the flat planes at a constant
+# offset (docs/tire_structure.md "How the kernels lay out their work").
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _rk(i, s, ne):
+    """Unsigned index of row ``i``, strip ``s`` in a plane (add :func:`_off` of the plane)."""
+    return uint64(i * ne + s)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _bend_first_rows(W, s, ns, ne):
+    """Rows 0 and 1 of the bending factorisation (bands ``P_BD, P_BE, P_BG``, right-hand side
+    ``P_BRHS``, factors into ``P_FL1 .. P_FZ2``): pivots, the border columns there, ``r[1]``;
+    returns the carried ``(dd, dd, l1, z1, z1, z2, z2, r, r)`` of rows 1 and 0."""
+    od, oe, og, orr = _off(P_BD, ne, 0), _off(P_BE, ne, 0), _off(P_BG, ne, 0), _off(P_BRHS, ne, 0)
+    k0 = _rk(0, s, ne)
+    k1 = _rk(1, s, ne)
+    dd0 = 1.0 / W[od + k0]
+    l11 = W[oe + k0] * dd0
+    dd1 = 1.0 / (W[od + k1] - l11 * W[oe + k0])
+    z10 = W[og + _rk(ns - 2, s, ne)]
+    z20 = W[oe + _rk(ns - 1, s, ne)]
+    z11 = -l11 * z10
+    z21 = W[og + _rk(ns - 1, s, ne)] - l11 * z20
+    r0 = W[orr + k0]
+    r1 = W[orr + k1] - l11 * r0
+    W[_off(P_FDD, ne, 0) + k0] = dd0
+    W[_off(P_FL1, ne, 0) + k0] = 0.0
+    W[_off(P_FL2, ne, 0) + k0] = 0.0
+    W[_off(P_FL1, ne, 0) + k1] = l11
+    W[_off(P_FL2, ne, 0) + k1] = 0.0
+    W[_off(P_FDD, ne, 0) + k1] = dd1
+    W[_off(P_FZ1, ne, 0) + k0] = z10
+    W[_off(P_FZ2, ne, 0) + k0] = z20
+    W[_off(P_FZ1, ne, 0) + k1] = z11
+    W[_off(P_FZ2, ne, 0) + k1] = z21
+    W[orr + k1] = r1
+    return dd1, dd0, l11, z11, z10, z21, z20, r1, r0
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _bend_row(W, i, s, ns, ne, st):
+    """Row ``i`` (2 .. n-3) factorised and the three right-hand sides forward-substituted there
+    (not yet scaled by the inverse pivots); the border columns are zero but at 0, 1, m-2, m-1."""
+    dd1, dd2, l11, z11, z12, z21, z22, r1, r2 = st
+    m = ns - 2
+    og, oe = _off(P_BG, ne, 0), _off(P_BE, ne, 0)
+    k = _rk(i, s, ne)
+    g2 = W[og + _rk(i - 2, s, ne)]
+    a2 = g2 * dd2
+    u = W[oe + _rk(i - 1, s, ne)] - l11 * g2
+    a1 = u * dd1
+    ddi = 1.0 / (W[_off(P_BD, ne, 0) + k] - a1 * u - a2 * g2)
+    b1 = W[og + _rk(ns - 4, s, ne)] if i == m - 2 else 0.0
+    b1 = W[oe + _rk(ns - 3, s, ne)] if i == m - 1 else b1
+    b2 = W[og + _rk(ns - 3, s, ne)] if i == m - 1 else 0.0
+    z1 = b1 - (a1 * z11 + a2 * z12)
+    z2 = b2 - (a1 * z21 + a2 * z22)
+    ri = W[_off(P_BRHS, ne, 0) + k] - (a1 * r1 + a2 * r2)
+    W[_off(P_FL2, ne, 0) + k] = a2
+    W[_off(P_FL1, ne, 0) + k] = a1
+    W[_off(P_FDD, ne, 0) + k] = ddi
+    W[_off(P_FZ1, ne, 0) + k] = z1
+    W[_off(P_FZ2, ne, 0) + k] = z2
+    W[_off(P_BRHS, ne, 0) + k] = ri
+    return ddi, dd1, a1, z1, z11, z2, z21, ri, r1
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _bend_back_start(W, s, ns, ne):
+    """Back substitution of rows m-1 and m-2; returns ``(z1, z1, z2, z2, r, r)`` of m-2, m-1."""
+    m = ns - 2
+    oz1, oz2, orr = _off(P_FZ1, ne, 0), _off(P_FZ2, ne, 0), _off(P_BRHS, ne, 0)
+    ka = _rk(m - 1, s, ne)
+    kb = _rk(m - 2, s, ne)
+    p = W[_off(P_FDD, ne, 0) + ka]
+    z1a = W[oz1 + ka] * p
+    z2a = W[oz2 + ka] * p
+    ra = W[orr + ka] * p
+    c1 = W[_off(P_FL1, ne, 0) + ka]
+    p = W[_off(P_FDD, ne, 0) + kb]
+    z1b = W[oz1 + kb] * p - c1 * z1a
+    z2b = W[oz2 + kb] * p - c1 * z2a
+    rb = W[orr + kb] * p - c1 * ra
+    W[oz1 + ka] = z1a
+    W[oz2 + ka] = z2a
+    W[orr + ka] = ra
+    W[oz1 + kb] = z1b
+    W[oz2 + kb] = z2b
+    W[orr + kb] = rb
+    return z1b, z1a, z2b, z2a, rb, ra
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _bend_back_row(W, i, s, ne, st):
+    z11, z12, z21, z22, r1, r2 = st
+    oz1, oz2, orr = _off(P_FZ1, ne, 0), _off(P_FZ2, ne, 0), _off(P_BRHS, ne, 0)
+    k = _rk(i, s, ne)
+    p = W[_off(P_FDD, ne, 0) + k]
+    c1 = W[_off(P_FL1, ne, 0) + _rk(i + 1, s, ne)]
+    c2 = W[_off(P_FL2, ne, 0) + _rk(i + 2, s, ne)]
+    z1 = W[oz1 + k] * p - (c1 * z11 + c2 * z12)
+    z2 = W[oz2 + k] * p - (c1 * z21 + c2 * z22)
+    ri = W[orr + k] * p - (c1 * r1 + c2 * r2)
+    W[oz1 + k] = z1
+    W[oz2 + k] = z2
+    W[orr + k] = ri
+    return z1, z11, z2, z21, ri, r1
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _bend_schur(W, s, ns, ne):
+    """The Schur complement of the last two unknowns and the border entries (kept in plane
+    ``P_FSB``, rows 0-2 and 3-8), the two unknowns written to ``r[n-2], r[n-1]`` and returned."""
+    m = ns - 2
+    od, oe, og, orr = _off(P_BD, ne, 0), _off(P_BE, ne, 0), _off(P_BG, ne, 0), _off(P_BRHS, ne, 0)
+    oz1, oz2, osb = _off(P_FZ1, ne, 0), _off(P_FZ2, ne, 0), _off(P_FSB, ne, 0)
+    k0, k1 = _rk(0, s, ne), _rk(1, s, ne)
+    kma, kmb = _rk(m - 1, s, ne), _rk(m - 2, s, ne)
+    kn1, kn2 = _rk(ns - 1, s, ne), _rk(ns - 2, s, ne)
+    gb, gd, ec = W[og + kn2], W[og + _rk(ns - 4, s, ne)], W[oe + _rk(ns - 3, s, ne)]
+    ea, ga, gc = W[oe + kn1], W[og + kn1], W[og + _rk(ns - 3, s, ne)]
+    c00 = W[od + kn2] - (gb * W[oz1 + k0] + gd * W[oz1 + kmb] + ec * W[oz1 + kma])
+    c01 = W[oe + kn2] - (gb * W[oz2 + k0] + gd * W[oz2 + kmb] + ec * W[oz2 + kma])
+    c11 = W[od + kn1] - (ea * W[oz2 + k0] + ga * W[oz2 + k1] + gc * W[oz2 + kma])
+    sb = (c00, c01, c11, gb, gd, ec, ea, ga, gc)
+    for q in range(9):
+        W[osb + _rk(q, s, ne)] = sb[q]
+    b0 = W[orr + kn2] - (gb * W[orr + k0] + gd * W[orr + kmb] + ec * W[orr + kma])
+    b1 = W[orr + kn1] - (ea * W[orr + k0] + ga * W[orr + k1] + gc * W[orr + kma])
+    det = c00 * c11 - c01 * c01
+    x0 = (b0 * c11 - c01 * b1) / det
+    x1 = (c00 * b1 - c01 * b0) / det
+    W[orr + kn2] = x0
+    W[orr + kn1] = x1
+    return x0, x1
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _bend_correct(W, s, ns, ne, x0, x1):
+    """The border correction of the block's unknowns."""
+    oz1, oz2, orr = _off(P_FZ1, ne, 0), _off(P_FZ2, ne, 0), _off(P_BRHS, ne, 0)
+    for i in range(ns - 2):
+        k = _rk(i, s, ne)
+        W[orr + k] -= W[oz1 + k] * x0 + W[oz2 + k] * x1
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def penta_solve(F, r):
-    """Solve with the factors of :func:`penta_factor_solve`; column ``s`` of ``r`` (n, m) with system
-    ``s``, the solution overwrites ``r``."""
-    n = r.shape[0]
-    nb = r.shape[1]
-    m = n - 2
-    _band_solve(F, r, m)
-    z1 = F[3]
-    z2 = F[4]
-    for s in range(nb):
-        b0 = r[n - 2, s] - (F[6, 0, s] * r[0, s] + F[6, 1, s] * r[m - 2, s]
-                            + F[6, 2, s] * r[m - 1, s])
-        b1 = r[n - 1, s] - (F[6, 3, s] * r[0, s] + F[6, 4, s] * r[1, s] + F[6, 5, s] * r[m - 1, s])
-        c00 = F[5, 0, s]
-        c01 = F[5, 1, s]
-        c11 = F[5, 2, s]
-        det = c00 * c11 - c01 * c01
-        x0 = (b0 * c11 - c01 * b1) / det
-        x1 = (c00 * b1 - c01 * b0) / det
-        for i in range(m):
-            r[i, s] -= z1[i, s] * x0 + z2[i, s] * x1
-        r[n - 2, s] = x0
-        r[n - 1, s] = x1
+def penta_factor_solve(W, ns, ne):
+    """Factorise symmetric cyclic pentadiagonal matrices (one per strip) and solve with them.
 
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def penta_factor_solve(d, e, g, F, r):
-    """Factorise symmetric cyclic pentadiagonal matrices (one per column) and solve ``r`` with
-    them; the solution overwrites ``r`` and ``F`` keeps the factors for :func:`penta_solve`.
-
-    ``d`` (n, m) diagonals, ``e[i]`` couples ``i, i+1`` and ``g[i]`` couples ``i, i+2`` (indices mod
-    n; the wrap-around entries are ``e[n-1]``, ``g[n-2]``, ``g[n-1]``); column ``s`` is system
-    ``s``. Bordering: the first ``n - 2`` unknowns form an open pentadiagonal block (LDL^T), the
-    last two a 2 x 2 Schur complement. ``F`` (7, n, m) receives: rows 0-2 the block's ``L``
-    sub-diagonals and inverse pivots, rows 3-4 the block's solutions for the two border columns,
-    row 5 the Schur matrix, row 6 the border entries (needs ``n >= 6``).
-
-    Three passes (a matrix that changes every substep is solved as it is factorised): the
-    factorisation and the forward substitution of ``r`` and of the two border columns, row by row;
-    the back substitution of the three; the Schur complement and the border correction of ``r``.
-    For the factors alone pass a zero ``r``.
+    Row planes (the ``IMP_ROW`` array, :func:`row_planes`): bands in ``P_BD`` (diagonal), ``P_BE``
+    (``e[i]`` couples ``i, i+1``) and ``P_BG`` (``g[i]`` couples ``i, i+2``; indices mod ``n_seg``,
+    the wrap-around entries are ``e[n-1]``, ``g[n-2]``, ``g[n-1]``), right-hand side ``P_BRHS``
+    (overwritten by the solution); factors into ``P_FL1 .. P_FSB``. Bordering: the first ``n - 2``
+    unknowns form an open pentadiagonal block (LDL^T; ``P_FL1, P_FL2`` its sub-diagonals,
+    ``P_FDD`` the inverse pivots, ``P_FZ1, P_FZ2`` its solutions for the two border columns), the
+    last two a 2 x 2 Schur complement (``P_FSB`` rows 0-2, the border entries in rows 3-8). One
+    strip after the other: for the lateral bending's constant factor (a zero right-hand side
+    gives the factors alone); the substep's systems go through :func:`strip_solves`. Needs
+    ``n_seg >= 6``.
     """
-    n = d.shape[0]
-    nb = d.shape[1]
-    m = n - 2
-    l1 = F[0]
-    l2 = F[1]
-    dd = F[2]
-    z1 = F[3]
-    z2 = F[4]
-    # rows 0 and 1: the pivots and the border columns' right-hand sides there
-    for s in range(nb):
-        dd[0, s] = 1.0 / d[0, s]
-        l1[0, s] = 0.0
-        l2[0, s] = 0.0
-        l1[1, s] = e[0, s] * dd[0, s]
-        l2[1, s] = 0.0
-        dd[1, s] = 1.0 / (d[1, s] - l1[1, s] * e[0, s])
-        z1[0, s] = g[n - 2, s]
-        z2[0, s] = e[n - 1, s]
-        z1[1, s] = -l1[1, s] * z1[0, s]
-        z2[1, s] = g[n - 1, s] - l1[1, s] * z2[0, s]
-        r[1, s] -= l1[1, s] * r[0, s]
-    # factor row i and forward-substitute the three right-hand sides there (not yet scaled by
-    # the inverse pivots, as in _band_solve); the border columns are zero but at 0, 1, m-2, m-1
-    for i in range(2, m):
-        for s in range(nb):
-            a2 = g[i - 2, s] * dd[i - 2, s]
-            u = e[i - 1, s] - l1[i - 1, s] * g[i - 2, s]
-            a1 = u * dd[i - 1, s]
-            l2[i, s] = a2
-            l1[i, s] = a1
-            dd[i, s] = 1.0 / (d[i, s] - a1 * u - a2 * g[i - 2, s])
-            b1 = g[n - 4, s] if i == m - 2 else 0.0
-            b1 = e[n - 3, s] if i == m - 1 else b1
-            b2 = g[n - 3, s] if i == m - 1 else 0.0
-            z1[i, s] = b1 - (a1 * z1[i - 1, s] + a2 * z1[i - 2, s])
-            z2[i, s] = b2 - (a1 * z2[i - 1, s] + a2 * z2[i - 2, s])
-            r[i, s] -= a1 * r[i - 1, s] + a2 * r[i - 2, s]
-    # back substitution of the three
-    for s in range(nb):
-        z1[m - 1, s] *= dd[m - 1, s]
-        z2[m - 1, s] *= dd[m - 1, s]
-        r[m - 1, s] *= dd[m - 1, s]
-        z1[m - 2, s] = z1[m - 2, s] * dd[m - 2, s] - l1[m - 1, s] * z1[m - 1, s]
-        z2[m - 2, s] = z2[m - 2, s] * dd[m - 2, s] - l1[m - 1, s] * z2[m - 1, s]
-        r[m - 2, s] = r[m - 2, s] * dd[m - 2, s] - l1[m - 1, s] * r[m - 1, s]
-    for i in range(m - 3, -1, -1):
-        for s in range(nb):
-            p = dd[i, s]
-            c1 = l1[i + 1, s]
-            c2 = l2[i + 2, s]
-            z1[i, s] = z1[i, s] * p - (c1 * z1[i + 1, s] + c2 * z1[i + 2, s])
-            z2[i, s] = z2[i, s] * p - (c1 * z2[i + 1, s] + c2 * z2[i + 2, s])
-            r[i, s] = r[i, s] * p - (c1 * r[i + 1, s] + c2 * r[i + 2, s])
-    # Schur complement of the last two unknowns and the border correction
-    for s in range(nb):
-        F[6, 0, s] = g[n - 2, s]
-        F[6, 1, s] = g[n - 4, s]
-        F[6, 2, s] = e[n - 3, s]
-        F[6, 3, s] = e[n - 1, s]
-        F[6, 4, s] = g[n - 1, s]
-        F[6, 5, s] = g[n - 3, s]
-        c00 = d[n - 2, s] - (g[n - 2, s] * z1[0, s] + g[n - 4, s] * z1[m - 2, s]
-                             + e[n - 3, s] * z1[m - 1, s])
-        c01 = e[n - 2, s] - (g[n - 2, s] * z2[0, s] + g[n - 4, s] * z2[m - 2, s]
-                             + e[n - 3, s] * z2[m - 1, s])
-        c11 = d[n - 1, s] - (e[n - 1, s] * z2[0, s] + g[n - 1, s] * z2[1, s]
-                             + g[n - 3, s] * z2[m - 1, s])
-        F[5, 0, s] = c00
-        F[5, 1, s] = c01
-        F[5, 2, s] = c11
-        b0 = r[n - 2, s] - (g[n - 2, s] * r[0, s] + g[n - 4, s] * r[m - 2, s]
-                            + e[n - 3, s] * r[m - 1, s])
-        b1 = r[n - 1, s] - (e[n - 1, s] * r[0, s] + g[n - 1, s] * r[1, s]
-                            + g[n - 3, s] * r[m - 1, s])
-        det = c00 * c11 - c01 * c01
-        x0 = (b0 * c11 - c01 * b1) / det
-        x1 = (c00 * b1 - c01 * b0) / det
-        r[n - 2, s] = x0
-        r[n - 1, s] = x1
+    for s in range(ne):
+        st = _bend_first_rows(W, s, ns, ne)
+        for i in range(2, ns - 2):
+            st = _bend_row(W, i, s, ns, ne, st)
+        bt = _bend_back_start(W, s, ns, ne)
+        for i in range(ns - 5, -1, -1):
+            bt = _bend_back_row(W, i, s, ne, bt)
+        x0, x1 = _bend_schur(W, s, ns, ne)
+        _bend_correct(W, s, ns, ne, x0, x1)
+
+
+# lateral bending: the factors of penta_factor_solve in the row planes LT, right-hand side P_LRR
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _lat_first_rows(RW, LT, s, ne):
+    """Rows 0 and 1 forward; carried unscaled, stored scaled by the inverse pivots. Returns
+    ``(r[1], r[0])`` unscaled."""
+    orr, odd = _off(P_LRR, ne, 0), _off(P_FDD, ne, 0)
+    k0, k1 = _rk(0, s, ne), _rk(1, s, ne)
+    r0 = RW[orr + k0]
+    r1 = RW[orr + k1] - LT[_off(P_FL1, ne, 0) + k1] * r0
+    RW[orr + k0] = r0 * LT[odd + k0]
+    RW[orr + k1] = r1 * LT[odd + k1]
+    return r1, r0
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _lat_row(RW, LT, i, s, ne, st):
+    r1, r2 = st
+    k = _rk(i, s, ne)
+    ri = RW[_off(P_LRR, ne, 0) + k] - (LT[_off(P_FL1, ne, 0) + k] * r1
+                                       + LT[_off(P_FL2, ne, 0) + k] * r2)
+    RW[_off(P_LRR, ne, 0) + k] = ri * LT[_off(P_FDD, ne, 0) + k]
+    return ri, r1
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _lat_back_start(RW, LT, s, ns, ne):
+    """Row m-2 of the back substitution (m-1 is final); returns the scaled ``r`` of m-2, m-1."""
+    m = ns - 2
+    orr = _off(P_LRR, ne, 0)
+    ka, kb = _rk(m - 1, s, ne), _rk(m - 2, s, ne)
+    ra = RW[orr + ka]
+    rb = RW[orr + kb] - LT[_off(P_FL1, ne, 0) + ka] * ra
+    RW[orr + kb] = rb
+    return rb, ra
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _lat_back_row(RW, LT, i, s, ne, st):
+    r1, r2 = st
+    k = _rk(i, s, ne)
+    ri = RW[_off(P_LRR, ne, 0) + k] - (LT[_off(P_FL1, ne, 0) + _rk(i + 1, s, ne)] * r1
+                                       + LT[_off(P_FL2, ne, 0) + _rk(i + 2, s, ne)] * r2)
+    RW[_off(P_LRR, ne, 0) + k] = ri
+    return ri, r1
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _lat_correct(RW, LT, s, ns, ne):
+    """The lateral system's Schur step (factors of ``LT``) and border correction."""
+    m = ns - 2
+    orr, osb = _off(P_LRR, ne, 0), _off(P_FSB, ne, 0)
+    k0, k1 = _rk(0, s, ne), _rk(1, s, ne)
+    kma, kmb = _rk(m - 1, s, ne), _rk(m - 2, s, ne)
+    kn1, kn2 = _rk(ns - 1, s, ne), _rk(ns - 2, s, ne)
+    b0 = RW[orr + kn2] - (LT[osb + _rk(3, s, ne)] * RW[orr + k0]
+                          + LT[osb + _rk(4, s, ne)] * RW[orr + kmb]
+                          + LT[osb + _rk(5, s, ne)] * RW[orr + kma])
+    b1 = RW[orr + kn1] - (LT[osb + _rk(6, s, ne)] * RW[orr + k0]
+                          + LT[osb + _rk(7, s, ne)] * RW[orr + k1]
+                          + LT[osb + _rk(8, s, ne)] * RW[orr + kma])
+    c00 = LT[osb + _rk(0, s, ne)]
+    c01 = LT[osb + _rk(1, s, ne)]
+    c11 = LT[osb + _rk(2, s, ne)]
+    det = c00 * c11 - c01 * c01
+    x0 = (b0 * c11 - c01 * b1) / det
+    x1 = (c00 * b1 - c01 * b0) / det
+    oz1, oz2 = _off(P_FZ1, ne, 0), _off(P_FZ2, ne, 0)
     for i in range(m):
-        for s in range(nb):
-            r[i, s] -= z1[i, s] * r[n - 2, s] + z2[i, s] * r[n - 1, s]
+        k = _rk(i, s, ne)
+        RW[orr + k] -= LT[oz1 + k] * x0 + LT[oz2 + k] * x1
+    RW[orr + kn2] = x0
+    RW[orr + kn1] = x1
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def cyclic_solve(a, b, r1, r2, y, z, cp, ip, up):
-    """Solve symmetric cyclic tridiagonal systems (one per column) for two right-hand sides; the
-    solutions overwrite ``r1`` and ``r2``.
+# circumferential springs: cyclic tridiagonal, constant diagonal a, off-diagonal P_AOFF (b[i]
+# couples i, i+1; b[n-1] couples n-1, 0), right-hand sides C[P_ARHS] and RW[P_MU]; Sherman-Morrison
+# on the Thomas algorithm (gamma = -a), the correction vector in P_CZ, multipliers in P_CCP and
+# the border column in P_CUP
 
-    Constant diagonal ``a``; ``b[e, s]`` couples ``e`` and ``e + 1`` of system ``s`` (``b[n-1]``
-    couples ``n-1`` and ``0``). Sherman-Morrison on the Thomas algorithm: the elimination, the
-    correction vector ``z`` and the two right-hand sides go through the rows together (one forward
-    and one backward pass), then each right-hand side gets its correction. ``y``, ``z``, ``cp``,
-    ``ip`` (inverse pivots), ``up`` are work arrays shaped like ``r1`` (the substitutions run in
-    place; rows 0 and 1 of ``y`` receive the two right-hand sides' correction factors).
-    """
-    n = r1.shape[0]
-    nb = r1.shape[1]
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _cyc_row(RW, C, a, i, s, ne, st):
+    """Row ``i`` (1 .. n-2) of the elimination; returns the carried ``(c', u, r1, r2)``."""
+    cp1, up1, q11, q21 = st
+    ob = _off(P_AOFF, ne, 0)
+    k = _rk(i, s, ne)
+    bp = RW[ob + _rk(i - 1, s, ne)]
+    inv = 1.0 / (a - bp * cp1)
+    cp = RW[ob + k] * inv
+    up = (0.0 - bp * up1) * inv
+    q1 = (C[_off(P_ARHS, ne, 0) + k] - bp * q11) * inv
+    q2 = (RW[_off(P_MU, ne, 0) + k] - bp * q21) * inv
+    RW[_off(P_CCP, ne, 0) + k] = cp
+    RW[_off(P_CUP, ne, 0) + k] = up
+    C[_off(P_ARHS, ne, 0) + k] = q1
+    RW[_off(P_MU, ne, 0) + k] = q2
+    return cp, up, q1, q2
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _cyc_first_rows(RW, C, a, s, ne):
+    """Rows 0 and 1 of the elimination."""
     gamma = -a
-    for s in range(nb):
-        inv = 1.0 / (a - gamma)
-        ip[0, s] = inv
-        cp[0, s] = b[0, s] * inv
-        up[0, s] = gamma * inv
-        r1[0, s] *= inv
-        r2[0, s] *= inv
-    for e in range(1, n):
-        last = e == n - 1
-        for s in range(nb):
-            corner = b[n - 1, s]
-            de = a - corner * corner / gamma if last else a
-            bp = b[e - 1, s]
-            inv = 1.0 / (de - bp * cp[e - 1, s])
-            ip[e, s] = inv
-            cp[e, s] = 0.0 if last else b[e, s] * inv
-            ue = corner if last else 0.0
-            up[e, s] = (ue - bp * up[e - 1, s]) * inv
-            r1[e, s] = (r1[e, s] - bp * r1[e - 1, s]) * inv
-            r2[e, s] = (r2[e, s] - bp * r2[e - 1, s]) * inv
-    for s in range(nb):
-        z[n - 1, s] = up[n - 1, s]
-    for e in range(n - 2, -1, -1):
-        for s in range(nb):
-            c = cp[e, s]
-            z[e, s] = up[e, s] - c * z[e + 1, s]
-            r1[e, s] -= c * r1[e + 1, s]
-            r2[e, s] -= c * r2[e + 1, s]
-    for s in range(nb):
-        cg = b[n - 1, s] / gamma
-        den = 1.0 + z[0, s] + cg * z[n - 1, s]
-        y[0, s] = (r1[0, s] + cg * r1[n - 1, s]) / den
-        y[1, s] = (r2[0, s] + cg * r2[n - 1, s]) / den
-    for e in range(n):
-        for s in range(nb):
-            r1[e, s] -= y[0, s] * z[e, s]
-            r2[e, s] -= y[1, s] * z[e, s]
+    inv = 1.0 / (a - gamma)
+    k = _rk(0, s, ne)
+    cp = RW[_off(P_AOFF, ne, 0) + k] * inv
+    up = gamma * inv
+    q1 = C[_off(P_ARHS, ne, 0) + k] * inv
+    q2 = RW[_off(P_MU, ne, 0) + k] * inv
+    RW[_off(P_CCP, ne, 0) + k] = cp
+    RW[_off(P_CUP, ne, 0) + k] = up
+    C[_off(P_ARHS, ne, 0) + k] = q1
+    RW[_off(P_MU, ne, 0) + k] = q2
+    return _cyc_row(RW, C, a, 1, s, ne, (cp, up, q1, q2))
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _cyc_last_rows(RW, C, a, s, ns, ne, st):
+    """Rows n-2 and n-1 of the elimination (the last one carries the corner)."""
+    cp1, up1, q11, q21 = _cyc_row(RW, C, a, ns - 2, s, ne, st)
+    k = _rk(ns - 1, s, ne)
+    gamma = -a
+    corner = RW[_off(P_AOFF, ne, 0) + k]
+    de = a - corner * corner / gamma
+    bp = RW[_off(P_AOFF, ne, 0) + _rk(ns - 2, s, ne)]
+    inv = 1.0 / (de - bp * cp1)
+    RW[_off(P_CCP, ne, 0) + k] = 0.0
+    RW[_off(P_CUP, ne, 0) + k] = (corner - bp * up1) * inv
+    C[_off(P_ARHS, ne, 0) + k] = (C[_off(P_ARHS, ne, 0) + k] - bp * q11) * inv
+    RW[_off(P_MU, ne, 0) + k] = (RW[_off(P_MU, ne, 0) + k] - bp * q21) * inv
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _cyc_back_row(RW, C, i, s, ne, st):
+    """Row ``i`` of the back substitution; returns the carried ``(z, r1, r2)``."""
+    z1, q11, q21 = st
+    k = _rk(i, s, ne)
+    c = RW[_off(P_CCP, ne, 0) + k]
+    z = RW[_off(P_CUP, ne, 0) + k] - c * z1
+    q1 = C[_off(P_ARHS, ne, 0) + k] - c * q11
+    q2 = RW[_off(P_MU, ne, 0) + k] - c * q21
+    RW[_off(P_CZ, ne, 0) + k] = z
+    C[_off(P_ARHS, ne, 0) + k] = q1
+    RW[_off(P_MU, ne, 0) + k] = q2
+    return z, q1, q2
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _cyc_back_start(RW, C, s, ns, ne):
+    """Back substitution of rows n-1 .. n-4 (= m-2)."""
+    k = _rk(ns - 1, s, ne)
+    z = RW[_off(P_CUP, ne, 0) + k]
+    RW[_off(P_CZ, ne, 0) + k] = z
+    st = (z, C[_off(P_ARHS, ne, 0) + k], RW[_off(P_MU, ne, 0) + k])
+    for i in range(ns - 2, ns - 5, -1):
+        st = _cyc_back_row(RW, C, i, s, ne, st)
+    return st
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _cyc_correct(RW, C, a, s, ns, ne):
+    """The Sherman-Morrison correction of both right-hand sides."""
+    oz, o1, o2 = _off(P_CZ, ne, 0), _off(P_ARHS, ne, 0), _off(P_MU, ne, 0)
+    k0, kn = _rk(0, s, ne), _rk(ns - 1, s, ne)
+    cg = RW[_off(P_AOFF, ne, 0) + kn] / -a
+    den = 1.0 + RW[oz + k0] + cg * RW[oz + kn]
+    y0 = (C[o1 + k0] + cg * C[o1 + kn]) / den
+    y1 = (RW[o2 + k0] + cg * RW[o2 + kn]) / den
+    for i in range(ns):
+        k = _rk(i, s, ne)
+        z = RW[oz + k]
+        C[o1 + k] -= y0 * z
+        RW[o2 + k] -= y1 * z
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _strip_corrections(RW, C, LT, a, s, ns, ne):
+    x0, x1 = _bend_schur(RW, s, ns, ne)
+    _bend_correct(RW, s, ns, ne, x0, x1)
+    _lat_correct(RW, LT, s, ns, ne)
+    _cyc_correct(RW, C, a, s, ns, ne)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def strip_solves(RW, C, LT, a, ns, ne):
+    """The three banded solves of a substep for every strip, in the row planes ``RW``.
+
+    - in-plane bending: bands ``P_BD, P_BE, P_BG``, right-hand side ``P_BRHS`` (as
+      :func:`penta_factor_solve`, whose factor planes it fills);
+    - lateral bending: the factors of :func:`penta_factor_solve` in the row planes ``LT``
+      (:func:`hsstm_mj.tire.structure.lateral_factor`), right-hand side ``P_LRR`` (zero without
+      lateral bending: solving it costs less than a flag tested in the sweeps, which made them
+      five times slower on the LTX);
+    - circumferential springs: constant diagonal ``a``, off-diagonal ``P_AOFF`` (``b[i]`` couples
+      ``i, i+1``, ``b[n-1]`` couples ``n-1, 0``), right-hand sides ``C[P_ARHS]`` and ``P_MU``.
+
+    Solutions overwrite the right-hand sides. Two strips per sweep (the last alone for an odd
+    count), forward then backward over the rows, all three systems together, the recurrences'
+    carried values in local variables (see the comment above :func:`_rk`). The arithmetic of one
+    solver at a time, so the results agree with it to round-off. Needs ``n_seg >= 6``.
+    """
+    m = ns - 2
+    for s in range(0, ne - 1, 2):
+        t = s + 1
+        ba = _bend_first_rows(RW, s, ns, ne)
+        bb = _bend_first_rows(RW, t, ns, ne)
+        la = _lat_first_rows(RW, LT, s, ne)
+        lb = _lat_first_rows(RW, LT, t, ne)
+        ca = _cyc_first_rows(RW, C, a, s, ne)
+        cb = _cyc_first_rows(RW, C, a, t, ne)
+        for i in range(2, m):
+            ba = _bend_row(RW, i, s, ns, ne, ba)
+            bb = _bend_row(RW, i, t, ns, ne, bb)
+            la = _lat_row(RW, LT, i, s, ne, la)
+            lb = _lat_row(RW, LT, i, t, ne, lb)
+            ca = _cyc_row(RW, C, a, i, s, ne, ca)
+            cb = _cyc_row(RW, C, a, i, t, ne, cb)
+        _cyc_last_rows(RW, C, a, s, ns, ne, ca)
+        _cyc_last_rows(RW, C, a, t, ns, ne, cb)
+        ba2 = _bend_back_start(RW, s, ns, ne)
+        bb2 = _bend_back_start(RW, t, ns, ne)
+        la = _lat_back_start(RW, LT, s, ns, ne)
+        lb = _lat_back_start(RW, LT, t, ns, ne)
+        ca2 = _cyc_back_start(RW, C, s, ns, ne)
+        cb2 = _cyc_back_start(RW, C, t, ns, ne)
+        for i in range(m - 3, -1, -1):
+            ba2 = _bend_back_row(RW, i, s, ne, ba2)
+            bb2 = _bend_back_row(RW, i, t, ne, bb2)
+            la = _lat_back_row(RW, LT, i, s, ne, la)
+            lb = _lat_back_row(RW, LT, i, t, ne, lb)
+            ca2 = _cyc_back_row(RW, C, i, s, ne, ca2)
+            cb2 = _cyc_back_row(RW, C, i, t, ne, cb2)
+        _strip_corrections(RW, C, LT, a, s, ns, ne)
+        _strip_corrections(RW, C, LT, a, t, ns, ne)
+    if ne % 2 == 1:
+        s = ne - 1
+        ba = _bend_first_rows(RW, s, ns, ne)
+        la = _lat_first_rows(RW, LT, s, ne)
+        ca = _cyc_first_rows(RW, C, a, s, ne)
+        for i in range(2, m):
+            ba = _bend_row(RW, i, s, ns, ne, ba)
+            la = _lat_row(RW, LT, i, s, ne, la)
+            ca = _cyc_row(RW, C, a, i, s, ne, ca)
+        _cyc_last_rows(RW, C, a, s, ns, ne, ca)
+        ba2 = _bend_back_start(RW, s, ns, ne)
+        la = _lat_back_start(RW, LT, s, ns, ne)
+        ca2 = _cyc_back_start(RW, C, s, ns, ne)
+        for i in range(m - 3, -1, -1):
+            ba2 = _bend_back_row(RW, i, s, ne, ba2)
+            la = _lat_back_row(RW, LT, i, s, ne, la)
+            ca2 = _cyc_back_row(RW, C, i, s, ne, ca2)
+        _strip_corrections(RW, C, LT, a, s, ns, ne)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -1618,8 +1854,6 @@ def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth
         c[q] = c0[q]
         for p in range(3):
             R[q, p] = R0[q, p]
-    cw = np.empty((N_CYCLIC_WORK, ns, ne))
-    bfac = np.empty((7, ns, ne))
     theta = LF[F_THETA]
     beltfac = np.empty((N_BELT_FACTOR, ne))
     belt_factor(LF, ne, h, theta, beltfac)
@@ -1647,8 +1881,8 @@ def advance(x, v, f, nrm, wrench0, state, cand, prev_cand, LI, LF, tab, cth, sth
                 x[k, 2] += h * v[k, 2]
         else:
             # (c, R) is the rim pose at the start of the substep
-            implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, bfac,
-                           beltfac, imp, cw, Rm, et, er)
+            implicit_stiff(x, v, h, theta, LI, LF, cth, sth, ylat, c, R, vc, w, latfac, beltfac,
+                           imp, Rm, et, er)
         # rim pose at the end of the substep
         tau = (s + 1) * h
         rotate_rim(R0, w, tau, R)

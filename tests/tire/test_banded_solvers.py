@@ -2,12 +2,15 @@
 
 Reference: the dense matrix assembled from the same bands; tolerance 1e-12 on well-conditioned
 systems (diagonally dominant, condition number below 10), i.e. a few hundred ulp of round-off.
+The solvers work on the row planes (``imp[IMP_ROW]``), strip ``s`` of an ``(n_seg, n_elm)``
+plane being system ``s``.
 """
 import numpy as np
+import pytest
 
 from hsstm_mj.tire import structure_numba as sk
 
-N, NB = 60, 5   # the LTX's segments and strips
+N = 60   # the LTX's segments
 
 
 def _cyclic_penta(d, e, g, s):
@@ -20,40 +23,56 @@ def _cyclic_penta(d, e, g, s):
     return A
 
 
-def test_penta_factor_solve_matches_dense_and_its_factors_solve_again():
+def _plane(W, p, nb):
+    return sk._plane_view(W, p, N, nb)
+
+
+def _penta_bands(rng, nb, diag=4.0):
+    return (diag + rng.random((N, nb)), 0.5 * rng.normal(size=(N, nb)),
+            0.3 * rng.normal(size=(N, nb)))
+
+
+def _factorised(d, e, g, r):
+    W = sk.row_planes()
+    for p, band in ((sk.P_BD, d), (sk.P_BE, e), (sk.P_BG, g), (sk.P_BRHS, r)):
+        _plane(W, p, d.shape[1])[:] = band
+    sk.penta_factor_solve(W, N, d.shape[1])
+    return W
+
+
+def test_penta_factor_solve_matches_dense():
     rng = np.random.default_rng(1)
-    d = 4.0 + rng.random((N, NB))
-    e = 0.5 * rng.normal(size=(N, NB))
-    g = 0.3 * rng.normal(size=(N, NB))
-    r = rng.normal(size=(N, NB))
-    dense = np.stack([np.linalg.solve(_cyclic_penta(d, e, g, s), r[:, s]) for s in range(NB)], 1)
-    fused = r.copy()
-    F = np.empty((7, N, NB))
-    sk.penta_factor_solve(d, e, g, F, fused)
-    assert np.abs(fused - dense).max() < 1e-12
-    # the factors it leaves behind solve other right-hand sides (penta_solve, the lateral
-    # bending's constant factor), also when factorised with a zero right-hand side
-    r2 = rng.normal(size=(N, NB))
-    ref2 = np.stack([np.linalg.solve(_cyclic_penta(d, e, g, s), r2[:, s]) for s in range(NB)], 1)
-    for rhs in (r.copy(), np.zeros((N, NB))):
-        F = np.empty((7, N, NB))
-        sk.penta_factor_solve(d, e, g, F, rhs)
-        again = r2.copy()
-        sk.penta_solve(F, again)
-        assert np.abs(again - ref2).max() < 1e-12
+    nb = 5
+    d, e, g = _penta_bands(rng, nb)
+    r = rng.normal(size=(N, nb))
+    dense = np.stack([np.linalg.solve(_cyclic_penta(d, e, g, s), r[:, s]) for s in range(nb)], 1)
+    W = _factorised(d, e, g, r)
+    assert np.abs(_plane(W, sk.P_BRHS, nb) - dense).max() < 1e-12
 
 
-def test_cyclic_solve_matches_dense_for_both_right_hand_sides():
-    rng = np.random.default_rng(2)
+@pytest.mark.parametrize("nb", [1, 4, 5])   # strips in pairs, and the odd one alone
+def test_strip_solves_match_dense_for_all_three_systems(nb):
+    rng = np.random.default_rng(2 + nb)
+    # bending: a new matrix, factorised as solved; lateral: the factors of penta_factor_solve
+    # (factorised with a zero right-hand side, as lateral_factor does)
+    d, e, g = _penta_bands(rng, nb)
+    dl, el, gl = _penta_bands(rng, nb, diag=5.0)
+    LT = _factorised(dl, el, gl, np.zeros((N, nb)))
     a = 3.0
-    b = 0.6 * rng.normal(size=(N, NB))
-    r1 = rng.normal(size=(N, NB))
-    r2 = rng.normal(size=(N, NB))
-    zero = np.zeros((N, NB))
-    work = [np.empty((N, NB)) for _ in range(5)]
-    q1, q2 = r1.copy(), r2.copy()
-    sk.cyclic_solve(a, b, q1, q2, *work)
-    for s in range(NB):
-        A = _cyclic_penta(np.full((N, NB), a), b, zero, s)
-        assert np.abs(q1[:, s] - np.linalg.solve(A, r1[:, s])).max() < 1e-12
-        assert np.abs(q2[:, s] - np.linalg.solve(A, r2[:, s])).max() < 1e-12
+    b = 0.6 * rng.normal(size=(N, nb))
+    rb, rl, r1, r2 = (rng.normal(size=(N, nb)) for _ in range(4))
+    RW = sk.row_planes()
+    C = np.zeros(sk.IMP_PLANES[sk.IMP_CHORD] * sk.IMP_PLANE)
+    for p, val in ((sk.P_BD, d), (sk.P_BE, e), (sk.P_BG, g), (sk.P_BRHS, rb), (sk.P_LRR, rl),
+                   (sk.P_AOFF, b), (sk.P_MU, r2)):
+        _plane(RW, p, nb)[:] = val
+    _plane(C, sk.P_ARHS, nb)[:] = r1
+    sk.strip_solves(RW, C, LT, a, N, nb)
+    zero = np.zeros((N, nb))
+    for s in range(nb):
+        A_b = _cyclic_penta(d, e, g, s)
+        A_l = _cyclic_penta(dl, el, gl, s)
+        A_c = _cyclic_penta(np.full((N, nb), a), b, zero, s)
+        for got, A, rhs in ((_plane(RW, sk.P_BRHS, nb), A_b, rb), (_plane(RW, sk.P_LRR, nb), A_l, rl),
+                            (_plane(C, sk.P_ARHS, nb), A_c, r1), (_plane(RW, sk.P_MU, nb), A_c, r2)):
+            assert np.abs(got[:, s] - np.linalg.solve(A, rhs[:, s])).max() < 1e-12

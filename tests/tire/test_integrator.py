@@ -287,8 +287,7 @@ def test_implicit_part_does_not_see_the_seam_of_the_ring(ltx):
         sk.implicit_stiff(x, v, h, lay.LF[sk.F_THETA], lay.LI, lay.LF, cth, sth, lay.ylat,
                           np.array(w.position), np.array(w.rotation), np.array(w.velocity),
                           np.array(w.angular_velocity), st.lateral_factor(lay, h),
-                          np.empty((7, ns, ne)), beltfac, sk.work_planes(lay.LI, lay.ylat),
-                          np.empty((sk.N_CYCLIC_WORK, ns, ne)), np.empty((3, 3)),
+                          beltfac, sk.work_planes(lay.LI, lay.ylat), np.empty((3, 3)),
                           np.empty((ns, 3)), np.empty((ns, 3)))
         return x, v
 
