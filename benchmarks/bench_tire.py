@@ -178,7 +178,7 @@ def _per_substep(params, law=None) -> dict:
         rig.step(DT)
     lay = tire.layout
     nsub = tire.substeps(DT)
-    steps, reps = (100, 3) if quick() else (200, 5)
+    steps, reps = (100, 10) if quick() else (200, 10)
     step, adv = step_and_call_cpu(lambda: rig.step(DT), steps, reps, sk, "advance")
     kt = kernel_times(tire, rig)
     out = {"ns_per_mass_substep": adv / (nsub * lay.n_mass) * 1e9, "substep_s": DT / nsub,
